@@ -1,0 +1,53 @@
+# SPDX-License-Identifier: Apache-2.0
+# labelpose: stereo label pose server for robotic bin picking.
+cmake_minimum_required(VERSION 3.25)
+project(labelpose VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "Build type" FORCE)
+endif()
+
+# All executables land in build/bin so the README, tests and scripts find them in one place.
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+set(CMAKE_LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
+set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
+
+option(LABELPOSE_WERROR "Treat compiler warnings as errors (on in CI)" OFF)
+set(LABELPOSE_SANITIZE "" CACHE STRING "Sanitizer build: '' | address | thread")
+option(LABELPOSE_BUILD_TESTS "Build the test suite" ON)
+option(LABELPOSE_BUILD_BENCH "Build the benchmark programs" ON)
+
+include(GNUInstallDirs)
+include(cmake/LabelposeWarnings.cmake)
+
+find_package(PkgConfig REQUIRED)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs features2d calib3d)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(spdlog REQUIRED)
+find_package(yaml-cpp REQUIRED)
+find_package(Threads REQUIRED)
+pkg_check_modules(ARAVIS REQUIRED IMPORTED_TARGET aravis-0.8)
+pkg_check_modules(MODBUS REQUIRED IMPORTED_TARGET libmodbus)
+pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
+
+# Dependencies point one way: pipeline, drivers <- protocol (pipeline types only), config <- server, tools.
+add_subdirectory(pipeline)
+add_subdirectory(drivers)
+add_subdirectory(protocol)
+add_subdirectory(config)
+add_subdirectory(server)
+add_subdirectory(tools)
+
+if(LABELPOSE_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(LABELPOSE_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()
+
+install(DIRECTORY docs/ DESTINATION ${CMAKE_INSTALL_DOCDIR})

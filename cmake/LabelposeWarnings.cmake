@@ -1,0 +1,34 @@
+# SPDX-License-Identifier: Apache-2.0
+# Warning and sanitizer flags applied to every target of ours through labelpose_set_options().
+add_library(labelpose_build_options INTERFACE)
+target_compile_options(labelpose_build_options INTERFACE -Wall -Wextra -Wshadow)
+if(LABELPOSE_WERROR)
+  target_compile_options(labelpose_build_options INTERFACE -Werror)
+endif()
+if(LABELPOSE_SANITIZE STREQUAL "address")
+  target_compile_options(labelpose_build_options INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  target_link_options(labelpose_build_options INTERFACE -fsanitize=address,undefined)
+elseif(LABELPOSE_SANITIZE STREQUAL "thread")
+  target_compile_options(labelpose_build_options INTERFACE -fsanitize=thread -fno-omit-frame-pointer)
+  target_link_options(labelpose_build_options INTERFACE -fsanitize=thread)
+elseif(NOT LABELPOSE_SANITIZE STREQUAL "")
+  message(FATAL_ERROR "LABELPOSE_SANITIZE must be '', 'address' or 'thread', not '${LABELPOSE_SANITIZE}'")
+endif()
+
+# Third-party headers are included as SYSTEM so their warnings never fail our -Werror build.
+function(labelpose_set_options target)
+  target_link_libraries(${target} PRIVATE labelpose_build_options)
+endfunction()
+
+# labelpose_module(<folder> [PUBLIC_DEPS deps...] [PRIVATE_DEPS deps...])
+# One static library per top-level folder, named labelpose_<folder>, built from every .cpp in
+# it (not in subfolders). Includes are spelled from the repository root: "pipeline/x.hpp".
+function(labelpose_module folder)
+  cmake_parse_arguments(ARG "" "" "PUBLIC_DEPS;PRIVATE_DEPS" ${ARGN})
+  file(GLOB sources CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/${folder}/*.cpp)
+  list(FILTER sources EXCLUDE REGEX ".*_main\\.cpp$")
+  add_library(labelpose_${folder} STATIC ${sources})
+  target_include_directories(labelpose_${folder} PUBLIC ${PROJECT_SOURCE_DIR})
+  target_link_libraries(labelpose_${folder} PUBLIC ${ARG_PUBLIC_DEPS} PRIVATE ${ARG_PRIVATE_DEPS})
+  labelpose_set_options(labelpose_${folder})
+endfunction()

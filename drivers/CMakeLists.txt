@@ -1,0 +1,5 @@
+# SPDX-License-Identifier: Apache-2.0
+# Camera drivers behind StereoSource: Aravis (GenICam) and file-backed. Uses no other module of ours.
+labelpose_module(drivers PUBLIC_DEPS opencv_core opencv_imgproc opencv_imgcodecs Threads::Threads
+                 PRIVATE_DEPS PkgConfig::ARAVIS)
+target_include_directories(labelpose_drivers SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})

@@ -1,0 +1,8 @@
+# SPDX-License-Identifier: Apache-2.0
+# The `labelpose` command line: one file per subcommand (<name>_command.cpp).
+labelpose_module(tools PUBLIC_DEPS labelpose_pipeline labelpose_drivers labelpose_protocol
+                 labelpose_config spdlog::spdlog PkgConfig::MODBUS)
+add_executable(labelpose ${CMAKE_CURRENT_SOURCE_DIR}/labelpose_main.cpp)
+target_link_libraries(labelpose PRIVATE labelpose_tools)
+labelpose_set_options(labelpose)
+install(TARGETS labelpose RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -1,0 +1,21 @@
+// SPDX-License-Identifier: Apache-2.0
+// The `labelpose` subcommands. Each takes the arguments after its name and returns the exit code
+// (0 success, 1 a negative result such as a failed check, 2 bad input or usage).
+#pragma once
+
+#include <string>
+#include <vector>
+
+namespace labelpose::tools {
+
+using Args = std::vector<std::string>;
+
+int detect_command(const Args& args);       // tools/detect_command.cpp
+int grab_command(const Args& args);         // tools/grab_command.cpp
+int cameras_command(const Args& args);      // tools/cameras_command.cpp
+int calibrate_command(const Args& args);    // tools/calibrate_command.cpp
+int check_calib_command(const Args& args);  // tools/check_calib_command.cpp
+int handeye_command(const Args& args);      // tools/handeye_command.cpp
+int trigger_command(const Args& args);      // tools/trigger_command.cpp
+
+}  // namespace labelpose::tools
