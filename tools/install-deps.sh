@@ -5,7 +5,7 @@ set -euo pipefail
 packages=(
   g++ cmake pkg-config clang-format clang-tidy
   libopencv-dev libeigen3-dev libaravis-dev aravis-tools libusb-1.0-0-dev
-  libmodbus-dev libspdlog-dev libyaml-cpp-dev libsystemd-dev catch2 libcpp-httplib-dev
+  libmodbus-dev libspdlog-dev libyaml-cpp-dev libsystemd-dev catch2 libcpp-httplib-dev nlohmann-json3-dev
   mbpoll python3-pymodbus iproute2 systemd
 )
 missing=()
