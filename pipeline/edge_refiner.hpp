@@ -1,0 +1,52 @@
+// SPDX-License-Identifier: Apache-2.0
+// Sub-pixel refinement of a label's quadrilateral outline by fitting straight lines to all edge
+// pixels.
+#pragma once
+
+#include <array>
+#include <opencv2/core.hpp>
+#include <string>
+
+#include "pipeline/result.hpp"
+
+namespace labelpose {
+
+struct EdgeRefinerOptions {
+  /// Half-width of the search band across each approximate edge (px, full resolution).
+  double search_px = 3.0;
+  /// Profiles sampled per pixel of edge length (1 = one profile per pixel).
+  int samples_per_px = 1;
+  /// Minimum gradient magnitude (grey levels per px) for a profile to count as an edge point.
+  double min_gradient = 8;
+  /// Fraction of each edge's length skipped at both ends (corners are rounded by blur there).
+  double corner_margin_fraction = 0.08;
+  /// Robust line fit: profiles farther than this from the line are dropped (px).
+  double outlier_px = 0.75;
+  /// Minimum inlier edge points per side; fewer fail the refinement.
+  int min_points_per_edge = 8;
+  /// Refined corners farther than this from the input corners fail the refinement (px).
+  double max_corner_shift_px = 4.0;
+  [[nodiscard]] Status validate() const;
+};
+
+struct QuadRefinement {
+  bool ok = false;
+  std::string message;
+  /// Refined corners in distorted (raw image) pixel coordinates, same order as the input.
+  std::array<cv::Point2d, 4> corners_px{};
+  /// Same corners in undistorted normalised coordinates (x/z, y/z of the camera ray).
+  std::array<cv::Point2d, 4> corners_normalised{};
+  /// RMS distance of the inlier edge points from each fitted line (px), edge i = corners i..i+1.
+  std::array<double, 4> edge_rms_px{};
+  /// Inlier edge points over all four sides.
+  int edge_points = 0;
+};
+
+/// Refines an approximate quadrilateral (distorted pixels, ordered around the polygon) against
+/// the grey image of one camera. Works in undistorted coordinates internally, where label edges
+/// are straight lines. On failure ok=false, the message says why and corners_px holds the input.
+QuadRefinement refine_quad_edges(const cv::Mat& gray, const std::array<cv::Point2d, 4>& corners_px,
+                                 const cv::Matx33d& camera_matrix, const cv::Mat& dist,
+                                 const EdgeRefinerOptions& options);
+
+}  // namespace labelpose

@@ -1,0 +1,80 @@
+// SPDX-License-Identifier: Apache-2.0
+// Direct photometric refinement of a label plane: aligns the left label patch with the right image.
+#pragma once
+
+#include <array>
+#include <opencv2/core.hpp>
+#include <string>
+
+#include "pipeline/result.hpp"
+#include "pipeline/stereo_calibration.hpp"
+
+namespace labelpose {
+
+/// A plane in the left camera frame (mm): points X on it satisfy  normal . X = -distance_mm.
+/// `normal` is a unit vector pointing toward the camera (like LabelPose::z_axis, so
+/// normal . X < 0 on the plane) and distance_mm > 0 is the distance of the plane from the left
+/// camera centre.
+struct PlaneInLeft {
+  cv::Vec3d normal{0, 0, -1};
+  double distance_mm = 1000;
+};
+
+/// The plane through point_mm with the given normal (either sign; it is flipped toward the camera).
+PlaneInLeft plane_from_point_normal(const cv::Vec3d& point_mm, const cv::Vec3d& normal);
+
+/// Intersects the left camera ray through undistorted normalised coordinates (x/z, y/z) with the
+/// plane. Returns false when the ray is (nearly) parallel to the plane or meets it behind the
+/// camera.
+bool intersect_ray(const PlaneInLeft& plane, const cv::Point2d& normalised, cv::Vec3d& point_mm);
+
+struct PhotometricRefinerOptions {
+  /// Pyramid levels of the label region (1 = full resolution only).
+  int levels = 3;
+  /// Gauss-Newton iterations per level at most.
+  int max_iterations = 30;
+  /// Width of the ring just outside the label outline that is included (px, full resolution).
+  double ring_px = 6;
+  /// Gaussian pre-smoothing of both images at the finest level (px); fights interpolation bias.
+  double presmooth_sigma = 1.0;
+  /// Estimate each camera's edge blur from the label outline and blur the sharper patch to match.
+  bool estimate_blur = true;
+  /// Huber threshold on the intensity residual (grey levels).
+  double huber_k = 10;
+  /// Pixels at or above this grey level in either image are left out (clipping).
+  int saturation_grey = 250;
+  /// Results farther than this from the initial plane at the label centre fail (mm along the ray).
+  double max_depth_change_mm = 60;
+  /// Results whose normal turned more than this from the initial one fail (degrees).
+  double max_normal_change_deg = 25;
+  /// Results with a robust intensity RMS above this fail (grey levels).
+  double max_rms_grey = 25;
+  /// Minimum pixels inside the image in both cameras; fewer fail.
+  int min_pixels = 200;
+  [[nodiscard]] Status validate() const;
+};
+
+struct PlaneRefinement {
+  bool ok = false;
+  std::string message;
+  PlaneInLeft plane;  ///< refined plane (the initial one when ok=false)
+  double rms_grey = 0;
+  int iterations = 0;                          ///< total over all levels
+  int pixels = 0;                              ///< pixels used at the finest level
+  double gain = 1, offset = 0;                 ///< right ~ gain * left + offset at convergence
+  double blur_left_px = 0, blur_right_px = 0;  ///< estimated edge blur sigma (0: not estimated)
+  /// Covariance of the inverse-depth plane (a, b, c) with 1/Z = a*x + b*y + c in normalised left
+  /// coordinates (units 1/mm), from the Gauss-Newton normal matrix. For diagnostics.
+  cv::Matx33d plane_covariance = cv::Matx33d::zeros();
+};
+
+/// Refines `initial` so the left image region inside label_corners_left_px (distorted pixels,
+/// ordered around the polygon), widened by options.ring_px, maps photometrically onto the right
+/// image through the plane-induced mapping. On failure ok=false, plane = initial.
+PlaneRefinement refine_plane_photometric(const cv::Mat& left_gray, const cv::Mat& right_gray,
+                                         const StereoCalibration& calib,
+                                         const std::array<cv::Point2d, 4>& label_corners_left_px,
+                                         const PlaneInLeft& initial,
+                                         const PhotometricRefinerOptions& options);
+
+}  // namespace labelpose
