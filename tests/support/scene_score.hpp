@@ -1,0 +1,36 @@
+// SPDX-License-Identifier: Apache-2.0
+// Scores a pipeline result against the ground truth of a rendered scene.
+#pragma once
+
+#include <vector>
+
+#include "pipeline/label_pose.hpp"
+#include "tests/support/scene_renderer.hpp"
+
+namespace labelpose::testing {
+
+/// Error of one detection against the truth label it matched.
+struct LabelError {
+  int truth_index;      ///< index into Scene::labels
+  double centroid_mm;   ///< |c_est - c_true|
+  double distance_mm;   ///< the paper's measure: | |c_est| - |c_true| |
+  double normal_deg;    ///< angle between estimated and true z axes
+  double in_plane_deg;  ///< angle of the estimated x axis in the true plane, modulo 180 deg
+};
+
+/// Counts and errors of one pipeline run on one scene.
+struct SceneScore {
+  int truth_visible = 0;  ///< fully visible truth labels (the ones a detector should report)
+  int detected = 0;       ///< result.labels.size()
+  int true_positives = 0, false_positives = 0;
+  bool best_valid = false;         ///< labels[best] matches a fully visible truth label
+  std::vector<LabelError> errors;  ///< one per true positive
+};
+
+/// A detection matches a truth label when its centroid is within 0.3 * short side of the truth
+/// centroid (closest truth first, each truth matched once). A detection of a label that is not
+/// fully visible, a second detection of the same label, or one matching nothing is a false
+/// positive.
+SceneScore score_scene(const Scene& scene, const PipelineResult& result);
+
+}  // namespace labelpose::testing
