@@ -86,7 +86,7 @@ struct Surface {
 
 struct Floor {
   cv::Vec3d origin, ax, ay, n;
-  cv::Mat tex;  // CV_32F, wraps
+  cv::Mat tex;  // CV_32F, centred on origin
   double shade = 1;
 };
 
@@ -105,18 +105,6 @@ float bilinear_clamped(const cv::Mat& tex, double fx, double fy) {
   const float* r1 = tex.ptr<float>(y0 + 1);
   return static_cast<float>((1 - ay) * ((1 - ax) * r0[x0] + ax * r0[x0 + 1]) +
                             ay * ((1 - ax) * r1[x0] + ax * r1[x0 + 1]));
-}
-
-float bilinear_wrapped(const cv::Mat& tex, double fx, double fy) {
-  const double wx = std::floor(fx), wy = std::floor(fy);
-  const double ax = fx - wx, ay = fy - wy;
-  auto wrap = [](long v, int n) { return static_cast<int>(((v % n) + n) % n); };
-  const int x0 = wrap(static_cast<long>(wx), tex.cols), x1 = (x0 + 1) % tex.cols;
-  const int y0 = wrap(static_cast<long>(wy), tex.rows), y1 = (y0 + 1) % tex.rows;
-  const float* r0 = tex.ptr<float>(y0);
-  const float* r1 = tex.ptr<float>(y1);
-  return static_cast<float>((1 - ay) * ((1 - ax) * r0[x0] + ax * r0[x1]) +
-                            ay * ((1 - ax) * r1[x0] + ax * r1[x1]));
 }
 
 bool inside_label(const Surface& s, double u, double v) {
@@ -319,8 +307,13 @@ std::array<cv::Vec3d, 4> box_corners(const Surface& s) {
           s.origin + s.umax * s.ax + s.vmax * s.ay, s.origin + s.umin * s.ax + s.vmax * s.ay};
 }
 
-PixelBox pixel_box(const Camera& cam, const Surface& s, int w, int h) {
-  const auto c = box_corners(s);
+PixelBox pixel_box(const Camera& cam, const Surface& s, int w, int h, bool label_only = false) {
+  auto c = box_corners(s);
+  if (label_only) {
+    Surface l = s;
+    l.umin = -s.L / 2, l.umax = s.L / 2, l.vmin = -s.S / 2, l.vmax = s.S / 2;
+    c = box_corners(l);
+  }
   const auto p = project(cam, {c.begin(), c.end()});
   double x0 = 1e9, y0 = 1e9, x1 = -1e9, y1 = -1e9;
   for (const auto& q : p) {
@@ -337,8 +330,11 @@ PixelBox pixel_box(const Camera& cam, const Surface& s, int w, int h) {
 // another surface hides somewhere.
 cv::Mat render_radiance(const World& world, const Camera& cam, int w, int h,
                         std::vector<char>& label_occluded, int label_count) {
-  std::vector<PixelBox> boxes;
-  for (const auto& s : world.surfaces) boxes.push_back(pixel_box(cam, s, w, h));
+  std::vector<PixelBox> boxes, label_boxes;
+  for (const auto& s : world.surfaces) {
+    boxes.push_back(pixel_box(cam, s, w, h));
+    label_boxes.push_back(s.label >= 0 ? pixel_box(cam, s, w, h, true) : PixelBox{1, 1, 0, 0});
+  }
   auto occluded = std::make_unique<std::atomic<bool>[]>(std::max(label_count, 1));
   for (int i = 0; i < label_count; ++i) occluded[i] = false;
   cv::Mat radiance(h, w, CV_32F);
@@ -361,7 +357,8 @@ cv::Mat render_radiance(const World& world, const Camera& cam, int w, int h,
         for (int i : row_cands)
           if (boxes[i].x0 <= x && x <= boxes[i].x1) {
             cands.push_back(i);
-            near_label |= world.surfaces[i].label >= 0;
+            const PixelBox& lb = label_boxes[i];
+            near_label |= lb.x0 <= x && x <= lb.x1 && lb.y0 <= y && y <= lb.y1;
           }
         // Shades one sample at fractional position (fx, fy) inside the pixel.
         auto sample = [&](double fx, double fy, bool check_occlusion) {
@@ -403,8 +400,8 @@ cv::Mat render_radiance(const World& world, const Camera& cam, int w, int h,
             const double t = f.n.dot(f.origin - o) / f.n.dot(d);
             point = o + t * d;
             const cv::Vec3d rel = point - f.origin;
-            hit.value = bilinear_wrapped(f.tex, f.ax.dot(rel) / kFloorTexelMm,
-                                         f.ay.dot(rel) / kFloorTexelMm);
+            hit.value = bilinear_clamped(f.tex, f.ax.dot(rel) / kFloorTexelMm + f.tex.cols / 2.0,
+                                         f.ay.dot(rel) / kFloorTexelMm + f.tex.rows / 2.0);
             hit.surface = -1;
             shade = f.shade;
           }
@@ -518,10 +515,14 @@ Surface make_label_surface(Rng& rng, const cv::Vec3d& centroid, const cv::Vec3d&
   s.umax = L / 2 + rng.uniform(8, 35);
   s.vmin = -S / 2 - rng.uniform(8, 35);
   s.vmax = S / 2 + rng.uniform(8, 35);
-  s.card = make_cardboard(rng, s.umax - s.umin, s.vmax - s.vmin);
-  s.print = make_print(rng, L, S, cut, cut_leg);
   s.shade = shade_for(s.n);
   return s;
+}
+
+// Textures are made only for placed boxes: most random placements are rejected.
+void paint(Rng& rng, Surface& s) {
+  s.card = make_cardboard(rng, s.umax - s.umin, s.vmax - s.vmin);
+  if (s.label >= 0) s.print = make_print(rng, s.L, s.S, s.cut, s.cut_leg);
 }
 
 TruthLabel truth_of(const Surface& s, const Camera& left, const Camera& right) {
@@ -554,7 +555,8 @@ Floor make_floor(Rng& rng, const RigGeometry& rig) {
   f.n = cv::Vec3d(std::sin(tilt) * std::cos(az), std::sin(tilt) * std::sin(az), -std::cos(tilt));
   f.origin = {0, 0, rig.distance_max_mm + rng.uniform(150, 300)};
   make_frame(f.n, 0, f.ax, f.ay);
-  f.tex = smooth_noise(rng, 256, 256, 1.5) * 5.0 + rng.uniform(55, 85);
+  // 4 m square: wider than the view of the floor at any rig distance we render.
+  f.tex = smooth_noise(rng, 1000, 1000, 1.5) * 5.0 + rng.uniform(55, 85);
   f.shade = 1;
   return f;
 }
@@ -574,10 +576,12 @@ Scene finish(const RigGeometry& rig, const SceneOptions& options, World& world,
   std::vector<char> occ_left, occ_right;
   const cv::Mat rad_left = render_radiance(world, left, w, h, occ_left, label_count);
   const cv::Mat rad_right = render_radiance(world, right, w, h, occ_right, label_count);
+  const std::uint64_t noise_seed =
+      options.noise_seed != 0 ? splitmix(options.noise_seed ^ 0xA5A5) : seed;
   scene.left = develop(rad_left, options.blur_sigma_left, 1.0, 0.0, options.noise_sigma,
-                       splitmix(seed ^ 0x1EF7));
+                       splitmix(noise_seed ^ 0x1EF7));
   scene.right = develop(rad_right, options.blur_sigma_right, options.gain_right,
-                        options.offset_right, options.noise_sigma, splitmix(seed ^ 0x7164));
+                        options.offset_right, options.noise_sigma, splitmix(noise_seed ^ 0x7164));
   scene.labels.resize(label_count);
   for (const auto& s : world.surfaces) {
     if (s.label < 0) continue;
@@ -741,6 +745,7 @@ Scene render_scene(const RigGeometry& rig, const SceneOptions& options, std::uin
     taken_left.push_back(ql);
     taken_right.push_back(qr);
     border_placed += border ? 1 : 0;
+    paint(local, s);
     world.surfaces.push_back(std::move(s));
   }
   const int n = static_cast<int>(world.surfaces.size());

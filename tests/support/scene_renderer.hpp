@@ -41,6 +41,9 @@ struct SceneOptions {
   double blur_sigma_left = 0.6, blur_sigma_right = 0.8;  ///< optical blur, px
   double gain_right = 1.08, offset_right = -4;           ///< photometric difference right vs left
   bool allow_border_labels = true;                       ///< some labels cut by the image border
+  /// 0: the noise is drawn from the scene seed. Otherwise from this seed, the layout unchanged:
+  /// the same scene photographed again (repeatability runs).
+  std::uint64_t noise_seed = 0;
   [[nodiscard]] Status validate() const;
 };
 
