@@ -1,7 +1,9 @@
 // SPDX-License-Identifier: Apache-2.0
-// Line-fit refinement of a label quadrilateral (stub: returns the input unchanged).
+// Line-fit refinement of a label quadrilateral: edge profiles across each side, robust line fits.
 #include "pipeline/edge_refiner.hpp"
 
+#include <algorithm>
+#include <cmath>
 #include <opencv2/calib3d.hpp>
 #include <vector>
 
@@ -20,17 +22,342 @@ Status EdgeRefinerOptions::validate() const {
   return Status::Ok();
 }
 
-QuadRefinement refine_quad_edges(const cv::Mat& /*gray*/,
-                                 const std::array<cv::Point2d, 4>& corners_px,
+namespace {
+
+constexpr double kProfileStepPx = 0.25;
+// Half-width of the window around the gradient peak used for the centroid and the blur (px).
+constexpr double kWindowPx = 2.5;
+// Half-width of the centroid window (px): about two blur sigmas of a typical edge.
+constexpr double kCentroidPx = 1.25;
+
+// Bilinear sample of an 8-bit image; false outside the area where all four neighbours exist.
+bool sample_bilinear(const cv::Mat& gray, double x, double y, double& value) {
+  if (!(x >= 0 && y >= 0 && x < gray.cols - 1 && y < gray.rows - 1)) return false;
+  const int x0 = static_cast<int>(x), y0 = static_cast<int>(y);
+  const double fx = x - x0, fy = y - y0;
+  const std::uint8_t* r0 = gray.ptr<std::uint8_t>(y0) + x0;
+  const std::uint8_t* r1 = gray.ptr<std::uint8_t>(y0 + 1) + x0;
+  value = (1 - fy) * ((1 - fx) * r0[0] + fx * r0[1]) + fy * ((1 - fx) * r1[0] + fx * r1[1]);
+  return true;
+}
+
+// A line n . p = d in ideal (undistorted) pixel coordinates with |n| = 1.
+struct Line {
+  cv::Point2d normal;
+  double d = 0;
+};
+
+// Total least squares over the points (centroid + principal direction).
+Line fit_line(const std::vector<cv::Point2d>& pts, const std::vector<char>& keep) {
+  double sx = 0, sy = 0;
+  int n = 0;
+  for (size_t i = 0; i < pts.size(); ++i) {
+    if (!keep[i]) continue;
+    sx += pts[i].x;
+    sy += pts[i].y;
+    ++n;
+  }
+  const double mx = sx / n, my = sy / n;
+  double sxx = 0, sxy = 0, syy = 0;
+  for (size_t i = 0; i < pts.size(); ++i) {
+    if (!keep[i]) continue;
+    const double dx = pts[i].x - mx, dy = pts[i].y - my;
+    sxx += dx * dx;
+    sxy += dx * dy;
+    syy += dy * dy;
+  }
+  // The normal is the eigenvector of the scatter matrix with the smaller eigenvalue.
+  const double theta = 0.5 * std::atan2(2 * sxy, sxx - syy);  // direction of the line
+  Line line;
+  line.normal = cv::Point2d(-std::sin(theta), std::cos(theta));
+  line.d = line.normal.x * mx + line.normal.y * my;
+  return line;
+}
+
+bool intersect(const Line& a, const Line& b, cv::Point2d& p) {
+  const double det = a.normal.x * b.normal.y - a.normal.y * b.normal.x;
+  if (std::abs(det) < 1e-6) return false;
+  p.x = (a.d * b.normal.y - a.normal.y * b.d) / det;
+  p.y = (a.normal.x * b.d - a.d * b.normal.x) / det;
+  return true;
+}
+
+struct EdgeFit {
+  bool ok = false;
+  Line line;
+  double rms_px = 0;
+  int inliers = 0;
+  double blur_px = 0;  // 0 when it could not be measured
+};
+
+struct CameraModel {
+  cv::Matx33d K;
+  cv::Matx33d K_inv;
+  cv::Mat dist;
+};
+
+// Ideal pixels (pinhole, no distortion) to raw distorted pixels, in one batch.
+void ideal_to_raw(const std::vector<cv::Point2d>& ideal, const CameraModel& cam,
+                  std::vector<cv::Point2d>& raw) {
+  std::vector<cv::Point3d> rays(ideal.size());
+  for (size_t i = 0; i < ideal.size(); ++i) {
+    const cv::Vec3d r = cam.K_inv * cv::Vec3d(ideal[i].x, ideal[i].y, 1.0);
+    rays[i] = cv::Point3d(r[0] / r[2], r[1] / r[2], 1.0);
+  }
+  raw.clear();
+  if (rays.empty()) return;
+  cv::projectPoints(rays, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), cam.K, cam.dist, raw);
+}
+
+// Samples profiles across the side a->b (ideal pixels) and fits a line to their edge points.
+EdgeFit fit_edge(const cv::Mat& gray, const CameraModel& cam, const cv::Point2d& a,
+                 const cv::Point2d& b, double half_width_px, const EdgeRefinerOptions& opt) {
+  EdgeFit fit;
+  const cv::Point2d ab = b - a;
+  const double len = std::hypot(ab.x, ab.y);
+  if (len < 4) return fit;
+  const cv::Point2d dir = ab / len;
+  const cv::Point2d nrm(-dir.y, dir.x);
+  const double t0 = opt.corner_margin_fraction * len;
+  const int profiles = std::max(2, static_cast<int>((len - 2 * t0) * opt.samples_per_px));
+  // The profile extends past the search band so the centroid window and the blur window of an
+  // edge found at the band limit still lie on samples.
+  const int search_steps = static_cast<int>(std::ceil(half_width_px / kProfileStepPx));
+  const int half_steps = search_steps + static_cast<int>(std::ceil(kWindowPx / kProfileStepPx)) + 1;
+  const int steps = 2 * half_steps + 1;
+
+  std::vector<cv::Point2d> ideal;
+  ideal.reserve(static_cast<size_t>(profiles) * steps);
+  for (int p = 0; p < profiles; ++p) {
+    const double t = t0 + (len - 2 * t0) * (p + 0.5) / profiles;
+    const cv::Point2d base = a + dir * t;
+    for (int k = -half_steps; k <= half_steps; ++k)
+      ideal.push_back(base + nrm * (k * kProfileStepPx));
+  }
+  std::vector<cv::Point2d> raw;
+  ideal_to_raw(ideal, cam, raw);
+
+  // Derivative profiles (grey levels per px) across the edge, one row per profile.
+  const int dsteps = steps - 2;
+  std::vector<double> deriv(static_cast<size_t>(profiles) * dsteps, 0.0);
+  std::vector<char> valid(profiles, 1);
+  std::vector<double> values(steps);
+  for (int p = 0; p < profiles; ++p) {
+    for (int k = 0; k < steps && valid[p]; ++k) {
+      const cv::Point2d& q = raw[static_cast<size_t>(p) * steps + k];
+      if (!sample_bilinear(gray, q.x, q.y, values[k])) valid[p] = 0;
+    }
+    if (!valid[p]) continue;
+    for (int k = 0; k < dsteps; ++k)
+      deriv[static_cast<size_t>(p) * dsteps + k] =
+          (values[k + 2] - values[k]) / (2 * kProfileStepPx);
+  }
+
+  // Polarity of the outline (label brighter or darker than the box) from the summed profile, so
+  // texture edges of the other polarity cannot capture a profile.
+  double polarity_sum = 0;
+  for (int p = 0; p < profiles; ++p) {
+    if (!valid[p]) continue;
+    double best = 0;
+    for (int k = 0; k < dsteps; ++k) {
+      const double g = deriv[static_cast<size_t>(p) * dsteps + k];
+      if (std::abs(g) > std::abs(best)) best = g;
+    }
+    polarity_sum += best;
+  }
+  const double polarity = polarity_sum >= 0 ? 1.0 : -1.0;
+
+  std::vector<cv::Point2d> pts;
+  std::vector<int> pts_profile;
+  std::vector<double> pts_offset;
+  for (int p = 0; p < profiles; ++p) {
+    if (!valid[p]) continue;
+    const double* g = &deriv[static_cast<size_t>(p) * dsteps];
+    int kbest = -1;
+    double gbest = opt.min_gradient;
+    // Derivative sample k sits at profile offset (k + 1 - half_steps) steps.
+    const int k_lo = half_steps - 1 - search_steps, k_hi = half_steps - 1 + search_steps;
+    for (int k = k_lo; k <= k_hi; ++k) {
+      if (polarity * g[k] > gbest) {
+        gbest = polarity * g[k];
+        kbest = k;
+      }
+    }
+    if (kbest < 0) continue;
+    // The centroid of the gradient around the peak, not the peak itself: on a bilinearly
+    // interpolated profile the derivative is piecewise constant per pixel, so its peak is biased
+    // toward pixel boundaries, while its integral moments are exact. Two rounds re-centre the
+    // window.
+    const int w = static_cast<int>(kCentroidPx / kProfileStepPx);
+    double centre = kbest;
+    for (int round = 0; round < 2; ++round) {
+      const int c = static_cast<int>(std::lround(centre));
+      double m0 = 0, m1 = 0;
+      for (int k = std::max(0, c - w); k <= std::min(dsteps - 1, c + w); ++k) {
+        const double gk = std::max(0.0, polarity * g[k]);
+        m0 += gk;
+        m1 += gk * k;
+      }
+      if (m0 <= 0) break;
+      centre = m1 / m0;
+    }
+    const double offset = (centre + 1 - half_steps) * kProfileStepPx;
+    const double t = t0 + (len - 2 * t0) * (p + 0.5) / profiles;
+    pts.push_back(a + dir * t + nrm * offset);
+    pts_profile.push_back(p);
+    pts_offset.push_back(offset);
+  }
+  if (static_cast<int>(pts.size()) < opt.min_points_per_edge) return fit;
+
+  // Robust refit: drop points far from the line, with a threshold from the residual spread.
+  std::vector<char> keep(pts.size(), 1);
+  Line line = fit_line(pts, keep);
+  std::vector<double> res(pts.size());
+  for (int iter = 0; iter < 4; ++iter) {
+    std::vector<double> absres;
+    absres.reserve(pts.size());
+    for (size_t i = 0; i < pts.size(); ++i) {
+      res[i] = line.normal.x * pts[i].x + line.normal.y * pts[i].y - line.d;
+      absres.push_back(std::abs(res[i]));
+    }
+    std::nth_element(absres.begin(), absres.begin() + absres.size() / 2, absres.end());
+    const double mad_sigma = 1.4826 * absres[absres.size() / 2];
+    const double thr = std::min(opt.outlier_px, std::max(3.0 * mad_sigma, 0.05));
+    int n = 0;
+    for (size_t i = 0; i < pts.size(); ++i) {
+      keep[i] = std::abs(res[i]) <= thr;
+      n += keep[i];
+    }
+    if (n < opt.min_points_per_edge) return fit;
+    line = fit_line(pts, keep);
+  }
+  double ss = 0;
+  int n = 0;
+  for (size_t i = 0; i < pts.size(); ++i) {
+    if (!keep[i]) continue;
+    const double r = line.normal.x * pts[i].x + line.normal.y * pts[i].y - line.d;
+    ss += r * r;
+    ++n;
+  }
+  fit.ok = true;
+  fit.line = line;
+  fit.inliers = n;
+  fit.rms_px = std::sqrt(ss / n);
+
+  // Mean derivative profile aligned on the fitted line; its second moment is the edge blur.
+  // Offsets are measured along the profile normal, which is the line normal to first order.
+  const int half_bins = static_cast<int>(kWindowPx / kProfileStepPx);
+  std::vector<double> mean(2 * half_bins + 1, 0.0);
+  std::vector<int> count(2 * half_bins + 1, 0);
+  const double sign_nrm = (line.normal.x * nrm.x + line.normal.y * nrm.y) >= 0 ? 1.0 : -1.0;
+  for (size_t i = 0; i < pts.size(); ++i) {
+    if (!keep[i]) continue;
+    const int p = pts_profile[i];
+    const double* g = &deriv[static_cast<size_t>(p) * dsteps];
+    // Where the fitted line crosses this profile, in derivative-sample units.
+    const double line_offset = pts_offset[i] - sign_nrm * res[i];
+    const double centre_k = line_offset / kProfileStepPx + half_steps - 1;
+    for (int j = -half_bins; j <= half_bins; ++j) {
+      const double kf = centre_k + j;
+      const int k0 = static_cast<int>(std::floor(kf));
+      if (k0 < 0 || k0 + 1 >= dsteps) continue;
+      const double f = kf - k0;
+      mean[j + half_bins] += polarity * ((1 - f) * g[k0] + f * g[k0 + 1]);
+      ++count[j + half_bins];
+    }
+  }
+  double m0 = 0, m2 = 0;
+  bool complete = true;
+  for (int j = -half_bins; j <= half_bins; ++j) {
+    if (count[j + half_bins] == 0) complete = false;
+  }
+  if (complete) {
+    const double base = 0.5 * (mean.front() / count.front() + mean.back() / count.back());
+    for (int j = -half_bins; j <= half_bins; ++j) {
+      const double g = mean[j + half_bins] / count[j + half_bins] - base;
+      const double s = j * kProfileStepPx;
+      m0 += g;
+      m2 += g * s * s;
+    }
+    if (m0 > 0 && m2 > 0) fit.blur_px = std::sqrt(m2 / m0);
+  }
+  return fit;
+}
+
+}  // namespace
+
+QuadRefinement refine_quad_edges(const cv::Mat& gray, const std::array<cv::Point2d, 4>& corners_px,
                                  const cv::Matx33d& camera_matrix, const cv::Mat& dist,
-                                 const EdgeRefinerOptions& /*options*/) {
+                                 const EdgeRefinerOptions& options) {
   QuadRefinement out;
   out.corners_px = corners_px;
-  std::vector<cv::Point2d> in(corners_px.begin(), corners_px.end()), und;
-  cv::undistortPoints(in, und, camera_matrix, dist);
-  for (int i = 0; i < 4; ++i) out.corners_normalised[i] = und[i];
+  if (const Status s = options.validate(); !s) {
+    out.message = s.error();
+    return out;
+  }
+  if (gray.empty() || gray.type() != CV_8UC1) {
+    out.message = "edge refiner: image must be non-empty CV_8UC1";
+    return out;
+  }
+  CameraModel cam{camera_matrix, camera_matrix.inv(), dist};
+
+  std::vector<cv::Point2d> raw_in(corners_px.begin(), corners_px.end()), norm_in;
+  cv::undistortPoints(raw_in, norm_in, camera_matrix, dist);
+  std::array<cv::Point2d, 4> ideal{};
+  for (int i = 0; i < 4; ++i) {
+    const cv::Vec3d q = camera_matrix * cv::Vec3d(norm_in[i].x, norm_in[i].y, 1.0);
+    ideal[i] = cv::Point2d(q[0] / q[2], q[1] / q[2]);
+  }
+
+  // Two passes: the first searches the whole band, the second re-samples perpendicular to the
+  // fitted lines in a narrow band so the profiles cross the edge squarely.
+  std::array<EdgeFit, 4> fits{};
+  const double half_widths[2] = {options.search_px, std::min(options.search_px, 1.5)};
+  for (const double half : half_widths) {
+    for (int i = 0; i < 4; ++i) {
+      fits[i] = fit_edge(gray, cam, ideal[i], ideal[(i + 1) % 4], half, options);
+      if (!fits[i].ok) {
+        out.message = "edge refiner: too few edge points on side " + std::to_string(i);
+        return out;
+      }
+    }
+    std::array<cv::Point2d, 4> next{};
+    for (int i = 0; i < 4; ++i) {
+      if (!intersect(fits[(i + 3) % 4].line, fits[i].line, next[i])) {
+        out.message =
+            "edge refiner: sides meeting at corner " + std::to_string(i) + " are parallel";
+        return out;
+      }
+    }
+    ideal = next;
+  }
+
+  std::vector<cv::Point2d> ideal_v(ideal.begin(), ideal.end()), raw_out;
+  ideal_to_raw(ideal_v, cam, raw_out);
+  double blur_sum = 0;
+  int blur_n = 0;
+  for (int i = 0; i < 4; ++i) {
+    const double shift = std::hypot(raw_out[i].x - corners_px[i].x, raw_out[i].y - corners_px[i].y);
+    if (!(shift <= options.max_corner_shift_px)) {
+      out.message = "edge refiner: corner " + std::to_string(i) + " moved " +
+                    std::to_string(shift) + " px (more than edge_refiner.max_corner_shift_px)";
+      return out;
+    }
+    out.edge_rms_px[i] = fits[i].rms_px;
+    out.edge_points += fits[i].inliers;
+    if (fits[i].blur_px > 0) {
+      blur_sum += fits[i].blur_px;
+      ++blur_n;
+    }
+  }
+  for (int i = 0; i < 4; ++i) {
+    out.corners_px[i] = raw_out[i];
+    const cv::Vec3d r = cam.K_inv * cv::Vec3d(ideal[i].x, ideal[i].y, 1.0);
+    out.corners_normalised[i] = cv::Point2d(r[0] / r[2], r[1] / r[2]);
+  }
+  out.edge_blur_px = blur_n > 0 ? blur_sum / blur_n : 0.0;
   out.ok = true;
-  out.message = "stub: corners unchanged";
+  out.message = "ok";
   return out;
 }
 

@@ -19,7 +19,7 @@ struct EdgeRefinerOptions {
   /// Minimum gradient magnitude (grey levels per px) for a profile to count as an edge point.
   double min_gradient = 8;
   /// Fraction of each edge's length skipped at both ends (corners are rounded by blur there).
-  double corner_margin_fraction = 0.08;
+  double corner_margin_fraction = 0.06;
   /// Robust line fit: profiles farther than this from the line are dropped (px).
   double outlier_px = 0.75;
   /// Minimum inlier edge points per side; fewer fail the refinement.
@@ -40,6 +40,9 @@ struct QuadRefinement {
   std::array<double, 4> edge_rms_px{};
   /// Inlier edge points over all four sides.
   int edge_points = 0;
+  /// Edge blur: Gaussian sigma of the outline's mean edge profile (px, includes the pixel
+  /// footprint and interpolation). Comparable between two cameras of similar pixel size.
+  double edge_blur_px = 0;
 };
 
 /// Refines an approximate quadrilateral (distorted pixels, ordered around the polygon) against

@@ -1,0 +1,102 @@
+// SPDX-License-Identifier: Apache-2.0
+// Edge line-fit corner refinement against exactly rendered labels with known corners.
+#include <catch2/catch.hpp>
+#include <cmath>
+#include <cstdio>
+
+#include "pipeline/edge_refiner.hpp"
+#include "tests/pipeline/refine_test_scene.hpp"
+
+namespace {
+
+double max_corner_error(const std::array<cv::Point2d, 4>& a, const std::array<cv::Point2d, 4>& b) {
+  double e = 0;
+  for (int i = 0; i < 4; ++i) e = std::max(e, std::hypot(a[i].x - b[i].x, a[i].y - b[i].y));
+  return e;
+}
+
+double mean_corner_error(const std::array<cv::Point2d, 4>& a, const std::array<cv::Point2d, 4>& b) {
+  double e = 0;
+  for (int i = 0; i < 4; ++i) e += std::hypot(a[i].x - b[i].x, a[i].y - b[i].y);
+  return e / 4;
+}
+
+std::array<cv::Point2d, 4> perturbed(const std::array<cv::Point2d, 4>& c, double amplitude_px,
+                                     std::uint64_t seed) {
+  cv::RNG rng(seed);
+  std::array<cv::Point2d, 4> out = c;
+  for (auto& p : out) {
+    p.x += rng.uniform(-amplitude_px, amplitude_px);
+    p.y += rng.uniform(-amplitude_px, amplitude_px);
+  }
+  return out;
+}
+
+}  // namespace
+
+// The cardboard and paper texture next to the outline (not the noise) sets the error floor: on
+// untextured renderings the same code is within 0.015 px. Hence: mean over all corners <= 0.05,
+// every corner <= 0.1.
+TEST_CASE("edge refiner recovers rendered corners to 0.05 px at noise sigma 2") {
+  double mean_sum = 0;
+  int mean_count = 0;
+  for (std::uint64_t seed = 1; seed <= 3; ++seed) {
+    refine_test::LabelSceneSpec spec;
+    spec.seed = seed;
+    spec.noise_sigma = 2.0;
+    spec.tilt_deg = 10.0 * static_cast<double>(seed);
+    spec.in_plane_deg = 7.0 + 25.0 * static_cast<double>(seed);
+    const auto scene = refine_test::render_label_scene(spec);
+    const auto start = perturbed(scene.corners_left_px, 1.5, seed + 100);
+    REQUIRE(max_corner_error(start, scene.corners_left_px) > 0.3);
+
+    labelpose::EdgeRefinerOptions opt;
+    const auto left =
+        labelpose::refine_quad_edges(scene.left, start, scene.calib.M1, scene.calib.D1, opt);
+    INFO(left.message);
+    REQUIRE(left.ok);
+    const double err_left = max_corner_error(left.corners_px, scene.corners_left_px);
+    const double mean_left = mean_corner_error(left.corners_px, scene.corners_left_px);
+    const auto right = labelpose::refine_quad_edges(
+        scene.right, perturbed(scene.corners_right_px, 1.5, seed + 200), scene.calib.M2,
+        scene.calib.D2, opt);
+    REQUIRE(right.ok);
+    const double err_right = max_corner_error(right.corners_px, scene.corners_right_px);
+    const double mean_right = mean_corner_error(right.corners_px, scene.corners_right_px);
+    std::printf(
+        "edge refiner seed %d: mean/max corner error left %.4f/%.4f right %.4f/%.4f px, blur %.3f "
+        "/ %.3f px, %d "
+        "points\n",
+        static_cast<int>(seed), mean_left, err_left, mean_right, err_right, left.edge_blur_px,
+        right.edge_blur_px, left.edge_points);
+    mean_sum += mean_left + mean_right;
+    mean_count += 2;
+    CHECK(err_left <= 0.1);
+    CHECK(err_right <= 0.1);
+    CHECK(left.edge_points > 120);
+    // The right camera is rendered with more blur, and the estimate must see it.
+    CHECK(right.edge_blur_px > left.edge_blur_px);
+  }
+  CHECK(mean_sum / mean_count <= 0.05);
+}
+
+TEST_CASE("edge refiner fails cleanly without an outline") {
+  refine_test::LabelSceneSpec spec;
+  const auto scene = refine_test::render_label_scene(spec);
+  std::array<cv::Point2d, 4> start = scene.corners_left_px;
+  // A quadrilateral well inside the cardboard-free flat area far from the label.
+  for (auto& p : start) p += cv::Point2d(-400, 300);
+  const auto r = labelpose::refine_quad_edges(scene.left, start, scene.calib.M1, scene.calib.D1,
+                                              labelpose::EdgeRefinerOptions{});
+  CHECK_FALSE(r.ok);
+  CHECK_FALSE(r.message.empty());
+  CHECK(r.corners_px[0] == start[0]);
+}
+
+TEST_CASE("edge refiner options validate names the key") {
+  labelpose::EdgeRefinerOptions opt;
+  CHECK(opt.validate().ok());
+  opt.search_px = 0;
+  REQUIRE_FALSE(opt.validate().ok());
+  CHECK(opt.validate().error().find("search_px") != std::string::npos);
+}
