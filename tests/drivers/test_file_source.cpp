@@ -61,7 +61,7 @@ TEST_CASE("files: pairs are sorted by name and paired by order") {
   CHECK(source.counters().pairs == 3);
 }
 
-TEST_CASE("files: loop true starts again, loop false ends with end_of_data") {
+TEST_CASE("files: loop true starts again and loop false ends with end_of_data") {
   TempDir dir;
   auto o = three_scenes(dir);
   SECTION("loop") {
@@ -119,7 +119,7 @@ TEST_CASE("files: an unreadable image fails that grab with io naming the file") 
   CHECK(value_of(grab_ok(source).left.image) == 30);  // the source goes on with c
 }
 
-TEST_CASE("files: grab before start is not_streaming; options name the bad key") {
+TEST_CASE("files: grab before start is not_streaming and options name the bad key") {
   TempDir dir;
   ld::FileSource source(three_scenes(dir));
   auto r = source.grab(10ms);
@@ -167,7 +167,7 @@ TEST_CASE("files: a directory of recorded pairs (grab's output layout)") {
   CHECK_THAT(broken.open(), Catch::Contains("0002_left.png"));
 }
 
-TEST_CASE("files: injected loss after N pairs, then reconnect") {
+TEST_CASE("files: injected loss after N pairs then reconnect") {
   TempDir dir;
   auto o = three_scenes(dir);
   o.fail_after = 2;

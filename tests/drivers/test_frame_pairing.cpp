@@ -26,7 +26,7 @@ constexpr std::int64_t kTol = 2'000'000;  // 2 ms
 
 }  // namespace
 
-TEST_CASE("pairing: oldest matching pair first, unmatched older frames dropped") {
+TEST_CASE("pairing: oldest matching pair first and unmatched older frames dropped") {
   auto left = frames({0, 40, 80, 120});
   auto right = frames({41, 79, 200});  // the right frame at 0 ms was lost
   std::uint64_t dropped = 0;
@@ -46,7 +46,7 @@ TEST_CASE("pairing: oldest matching pair first, unmatched older frames dropped")
   CHECK(right.size() == 1);
 }
 
-TEST_CASE("pairing: newest matching pair for freerun, stale ones dropped") {
+TEST_CASE("pairing: newest matching pair for freerun and stale ones dropped") {
   auto left = frames({0, 50, 100, 150});
   auto right = frames({1, 51, 101, 170});
   std::uint64_t dropped = 0;
@@ -101,7 +101,7 @@ TEST_CASE("pixels: GenICam Bayer patterns demosaic to the right colours") {
   }
 }
 
-TEST_CASE("pixels: RGB8 to BGR, Mono8 copies, bad input is an error") {
+TEST_CASE("pixels: RGB8 to BGR and Mono8 copies and bad input is an error") {
   const unsigned char rgb[6] = {200, 100, 50, 200, 100, 50};
   std::string error;
   cv::Mat out = ld::convert_pixels(rgb, sizeof rgb, 2, 1, ld::pfnc::kRGB8, true, error);

@@ -1,0 +1,251 @@
+// SPDX-License-Identifier: Apache-2.0
+// AravisStereoSource against real Aravis fake GigE Vision cameras on two loopback addresses.
+#include <catch2/catch.hpp>
+#include <cstring>
+
+#include "drivers/aravis_source.hpp"
+#include "fake_cameras.hpp"
+
+namespace ld = labelpose::drivers;
+namespace lt = labelpose::test;
+using namespace std::chrono_literals;
+
+namespace {
+
+ld::AravisStereoOptions gige_options() {
+  ld::AravisStereoOptions o;
+  o.left.address = lt::kLeftAddress;
+  o.right.address = lt::kRightAddress;
+  o.left.region = {0, 0, 320, 240};
+  o.right.region = {0, 0, 320, 240};
+  o.timeout_ms = 1000;
+  o.reconnect_min_ms = 100;
+  o.reconnect_max_ms = 800;
+  return o;
+}
+
+ld::StereoFrame grab_ok(ld::StereoSource& source, std::chrono::milliseconds timeout = 3000ms) {
+  auto r = source.grab(timeout);
+  if (auto* e = std::get_if<ld::GrabError>(&r)) {
+    FAIL("grab failed (" << ld::to_string(e->code) << "): " << e->message);
+  }
+  return std::get<ld::StereoFrame>(r);
+}
+
+std::uint32_t count_of(const cv::Mat& image) {
+  std::uint32_t c = 0;
+  std::memcpy(&c, image.data, 4);
+  return c;
+}
+
+}  // namespace
+
+TEST_CASE("aravis gige: software trigger pairs carry each camera's content by request") {
+  REQUIRE(lt::enter_private_network().empty());
+  lt::TaggedFakeCamera left(lt::kLeftAddress, "TL01", 60);
+  lt::TaggedFakeCamera right(lt::kRightAddress, "TR01", 190);
+  REQUIRE(left.running());
+  REQUIRE(right.running());
+
+  ld::AravisStereoSource source(gige_options());
+  const std::string opened = source.open();
+  REQUIRE(opened.empty());
+  REQUIRE(source.start().empty());
+  std::uint32_t last = 0;
+  for (int k = 0; k < 5; ++k) {
+    const auto f = grab_ok(source);
+    REQUIRE(f.left.image.size() == cv::Size(320, 240));
+    REQUIRE(f.right.image.size() == cv::Size(320, 240));
+    CHECK(f.left.image.at<unsigned char>(100, 100) == 60);
+    CHECK(f.right.image.at<unsigned char>(100, 100) == 190);
+    // One trigger, one frame per camera: both counts advance together.
+    CHECK(count_of(f.left.image) == count_of(f.right.image));
+    CHECK(count_of(f.left.image) > last);
+    last = count_of(f.left.image);
+    CHECK(f.sequence == static_cast<std::uint64_t>(k + 1));
+  }
+  CHECK(source.counters().pairs == 5);
+  CHECK_THAT(source.settings_json(), Catch::Contains("\"width\":320"));
+  source.stop();
+  CHECK(source.state() == ld::SourceState::kOpen);
+  source.close();
+  CHECK(source.state() == ld::SourceState::kClosed);
+}
+
+TEST_CASE("aravis gige: freerun pairs are matched by timestamp within the tolerance") {
+  REQUIRE(lt::enter_private_network().empty());
+  lt::FakeCameraProcess left(lt::kLeftAddress, "FL01");
+  lt::FakeCameraProcess right(lt::kRightAddress, "FR01");
+  REQUIRE(left.start().empty());
+  REQUIRE(right.start().empty());
+  auto o = gige_options();
+  o.trigger = "freerun";
+  o.sync_tolerance_ms = 5;
+  // The fakes start frames on multiples of their period: at 20 and 10 Hz every right frame has
+  // a left partner and every other left frame has none.
+  o.left.frame_rate = 20;
+  o.right.frame_rate = 10;
+  ld::AravisStereoSource source(o);
+  REQUIRE(source.open().empty());
+  REQUIRE(source.start().empty());
+  std::int64_t last = 0;
+  for (int k = 0; k < 6; ++k) {
+    const auto f = grab_ok(source);
+    const std::int64_t dt = f.left.timestamp_ns - f.right.timestamp_ns;
+    CHECK(std::abs(dt) <= 5'000'000);
+    CHECK(f.left.timestamp_ns > last);
+    last = f.left.timestamp_ns;
+  }
+  CHECK(source.counters().unpaired_frames > 0);
+  source.close();
+}
+
+TEST_CASE("aravis gige: hardware trigger pairs frames by timestamp and not by order") {
+  REQUIRE(lt::enter_private_network().empty());
+  lt::TaggedFakeCamera left(lt::kLeftAddress, "HL01", 70);
+  lt::TaggedFakeCamera right(lt::kRightAddress, "HR01", 170);
+  REQUIRE(left.running());
+  REQUIRE(right.running());
+  auto o = gige_options();
+  o.trigger = "hardware";
+  // The fakes have no input line; the test fires their trigger itself (see pulse()).
+  o.trigger_source = "Software";
+  o.sync_tolerance_ms = 10;
+  ld::AravisStereoSource source(o);
+  REQUIRE(source.open().empty());
+  REQUIRE(source.start().empty());
+  // Without pulses there is nothing to pair: a clear timeout, the cameras stay fine.
+  auto r = source.grab(300ms);
+  REQUIRE(std::holds_alternative<ld::GrabError>(r));
+  CHECK(std::get<ld::GrabError>(r).code == ld::GrabErrorCode::kTimeout);
+
+  const auto pulse_both = [&] {
+    left.pulse();
+    right.pulse();
+  };
+  pulse_both();
+  auto f = grab_ok(source);
+  CHECK(count_of(f.left.image) == count_of(f.right.image));
+  CHECK(f.left.image.at<unsigned char>(9, 9) == 70);
+  CHECK(std::abs(f.left.timestamp_ns - f.right.timestamp_ns) <= 10'000'000);
+
+  // The right camera misses a pulse: its partner-less left frame must be dropped, so from now on
+  // the left count runs one ahead of the right one.
+  left.pulse();
+  std::this_thread::sleep_for(200ms);
+  pulse_both();
+  f = grab_ok(source);
+  CHECK(count_of(f.left.image) == count_of(f.right.image) + 1);
+  CHECK(std::abs(f.left.timestamp_ns - f.right.timestamp_ns) <= 10'000'000);
+  CHECK(source.counters().unpaired_frames >= 1);
+  pulse_both();
+  f = grab_ok(source);
+  CHECK(count_of(f.left.image) == count_of(f.right.image) + 1);
+  source.close();
+}
+
+TEST_CASE("aravis gige: a killed camera is reported lost and reconnected with its settings") {
+  REQUIRE(lt::enter_private_network().empty());
+  lt::FakeCameraProcess left(lt::kLeftAddress, "LL01");
+  lt::FakeCameraProcess right(lt::kRightAddress, "LR01");
+  REQUIRE(left.start().empty());
+  REQUIRE(right.start().empty());
+  auto o = gige_options();
+  o.left.exposure_us = 4321;
+  o.right.exposure_us = 4321;
+  ld::AravisStereoSource source(o);
+  REQUIRE(source.open().empty());
+  REQUIRE(source.start().empty());
+  grab_ok(source);
+
+  left.kill();
+  // The next grabs fail with camera_lost (trigger or heartbeat failure), never hang.
+  bool lost = false;
+  for (int k = 0; k < 10 && !lost; ++k) {
+    auto r = source.grab(1000ms);
+    if (auto* e = std::get_if<ld::GrabError>(&r)) lost = e->code == ld::GrabErrorCode::kCameraLost;
+  }
+  REQUIRE(lost);
+  CHECK(source.state() == ld::SourceState::kLost);
+  auto r = source.grab(1000ms);
+  REQUIRE(std::holds_alternative<ld::GrabError>(r));
+  CHECK(std::get<ld::GrabError>(r).code == ld::GrabErrorCode::kCameraLost);
+  CHECK_THAT(std::get<ld::GrabError>(r).message, Catch::Contains("lost"));
+
+  // Back after a restart, which resets the fake's registers to its defaults.
+  REQUIRE(left.start().empty());
+  for (int k = 0; k < 150 && source.state() != ld::SourceState::kStreaming; ++k) {
+    std::this_thread::sleep_for(100ms);
+  }
+  REQUIRE(source.state() == ld::SourceState::kStreaming);
+  CHECK(source.counters().reconnects >= 1);
+  std::string exposure;
+  REQUIRE(source.read_feature(false, "ExposureTimeAbs", exposure).empty());
+  CHECK(std::stod(exposure) == Approx(4321).margin(1));
+  const auto f = grab_ok(source);
+  CHECK(f.left.image.size() == cv::Size(320, 240));
+  source.close();
+}
+
+TEST_CASE("aravis gige: unknown camera or feature and a timeout are clear errors") {
+  REQUIRE(lt::enter_private_network().empty());
+  lt::FakeCameraProcess left(lt::kLeftAddress, "EL01");
+  lt::FakeCameraProcess right(lt::kRightAddress, "ER01");
+  REQUIRE(left.start().empty());
+  REQUIRE(right.start().empty());
+  SECTION("unknown id") {
+    auto o = gige_options();
+    o.left.address.clear();
+    o.left.id = "NoSuchVendor-0000";
+    ld::AravisStereoSource source(o);
+    CHECK_THAT(source.open(), Catch::StartsWith("cameras.left.id: no camera with id"));
+    CHECK(source.state() == ld::SourceState::kClosed);
+  }
+  SECTION("unknown serial") {
+    auto o = gige_options();
+    o.right.address.clear();
+    o.right.serial = "XX99";
+    ld::AravisStereoSource source(o);
+    CHECK_THAT(source.open(), Catch::StartsWith("cameras.right.serial: no camera with serial"));
+  }
+  SECTION("no camera at the address") {
+    auto o = gige_options();
+    o.right.address = "127.0.0.9";
+    ld::AravisStereoSource source(o);
+    CHECK_THAT(source.open(), Catch::StartsWith("cameras.right: cannot open camera '127.0.0.9'"));
+  }
+  SECTION("unknown and read-only features") {
+    auto o = gige_options();
+    o.left.features["NoSuchFeature"] = "1";
+    ld::AravisStereoSource source(o);
+    CHECK_THAT(source.open(),
+               Catch::StartsWith("cameras.left.features.NoSuchFeature: unknown feature"));
+    o.left.features.clear();
+    o.right.features["SensorWidth"] = "100";
+    ld::AravisStereoSource ro(o);
+    CHECK_THAT(ro.open(), Catch::StartsWith("cameras.right.features.SensorWidth: read-only"));
+  }
+  SECTION("a known feature is set and read back") {
+    auto o = gige_options();
+    o.left.features["GainRaw"] = "3";
+    ld::AravisStereoSource source(o);
+    REQUIRE(source.open().empty());
+    std::string v;
+    REQUIRE(source.read_feature(false, "GainRaw", v).empty());
+    CHECK(v == "3");
+    CHECK_THAT(source.settings_json(), Catch::Contains("\"GainRaw\":\"3\""));
+  }
+  SECTION("timeout") {
+    // A software-triggered frame takes tens of ms: a 1 ms grab times out, the cameras are fine.
+    ld::AravisStereoSource source(gige_options());
+    REQUIRE(source.open().empty());
+    REQUIRE(source.start().empty());
+    auto r = source.grab(1ms);
+    REQUIRE(std::holds_alternative<ld::GrabError>(r));
+    CHECK(std::get<ld::GrabError>(r).code == ld::GrabErrorCode::kTimeout);
+    CHECK_THAT(std::get<ld::GrabError>(r).message, Catch::Contains("timeout"));
+    CHECK(source.state() == ld::SourceState::kStreaming);
+    CHECK(source.counters().timeouts == 1);
+    grab_ok(source);
+  }
+}
