@@ -1,0 +1,112 @@
+// SPDX-License-Identifier: Apache-2.0
+// Daemon: labelposed's threads (camera, pipeline worker, Modbus server) and their start/stop.
+#pragma once
+
+#include <atomic>
+#include <chrono>
+#include <cstdint>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <thread>
+
+#include "config/daemon_config.hpp"
+#include "drivers/stereo_source.hpp"
+#include "pipeline/rigid_transform.hpp"
+#include "pipeline/stereo_calibration.hpp"
+#include "protocol/plc_server.hpp"
+#include "server/bounded_queue.hpp"
+#include "server/published.hpp"
+
+namespace labelpose::server {
+
+/// Everything the threads read from the configuration, loaded and checked as one immutable
+/// snapshot: a reload swaps the whole snapshot or nothing.
+struct DaemonSettings {
+  config::DaemonConfig config;
+  StereoCalibration calibration;
+  std::optional<RigidTransform> robot_from_cam;  ///< set when output.frame is robot
+};
+
+/// Loads what the config refers to (calibration, robot_from_cam) and builds a pipeline for every
+/// recipe once, so a reload with a bad calibration or recipe is refused before anything changes.
+Result<std::shared_ptr<const DaemonSettings>> build_settings(const config::DaemonConfig& config);
+
+/// A LOCATE on its way from the Modbus thread to the camera thread.
+struct CaptureRequest {
+  std::uint16_t request_id = 0;
+  std::chrono::steady_clock::time_point trigger;
+};
+
+/// A captured pair (or the reason there is none) on its way to the pipeline worker.
+struct PipelineJob {
+  CaptureRequest request;
+  std::optional<drivers::StereoFrame> frame;
+  std::string camera_error;  ///< set when frame is empty
+};
+
+/// The last finished request, for anyone who wants it without Modbus (tests, status page).
+struct RequestRecord {
+  protocol::LocateOutcome outcome;
+  int recipe = 0;
+  std::string message;  ///< pipeline or camera message
+};
+
+/// The daemon. Thread context: start/reload/stop from the main thread; the PlcHandler methods
+/// are called on the Modbus thread and only post work.
+///   main ──start()──> camera thread ──PipelineJob (queue of 1)──> worker thread
+///   Modbus thread ──on_locate──> CaptureRequest (queue of 1) ──> camera thread
+///   worker ──publish_outcome──> Modbus thread (register image), Published<RequestRecord>
+class Daemon final : public protocol::PlcHandler {
+ public:
+  Daemon();
+  ~Daemon() override;
+  Daemon(const Daemon&) = delete;
+  Daemon& operator=(const Daemon&) = delete;
+
+  /// Start order: calibration → cameras → Modbus listener → threads → sd_notify READY=1.
+  /// A camera that cannot be opened is not fatal (CAMERA_ERROR until it comes).
+  Status start(const config::DaemonConfig& config, const std::string& config_path);
+  /// SIGHUP: the new file replaces the running settings only if all of it loads; `cameras:` and
+  /// `modbus:` take effect at the next start (logged when they differ).
+  Status reload(const std::string& config_path);
+  /// Stops the Modbus server, then the camera thread, then the worker; joins all.
+  void stop();
+
+  [[nodiscard]] int modbus_port() const;
+  [[nodiscard]] Published<RequestRecord>::Snapshot latest() const { return latest_.latest(); }
+
+  // PlcHandler (Modbus thread).
+  bool on_locate(std::uint16_t request_id) override;
+  bool on_recipe(std::uint16_t recipe_number) override;
+  void on_reset() override;
+
+ private:
+  void camera_loop(std::unique_ptr<drivers::StereoSource> source);
+  void worker_loop();
+  [[nodiscard]] std::shared_ptr<const DaemonSettings> settings() const;
+
+  mutable std::mutex settings_mutex_;
+  std::shared_ptr<const DaemonSettings> settings_;
+  std::atomic<std::uint64_t> settings_generation_{0};
+  std::string modbus_fingerprint_;
+  std::string cameras_fingerprint_;
+
+  std::unique_ptr<protocol::PlcServer> plc_;
+  BoundedQueue<CaptureRequest> capture_queue_{1};
+  BoundedQueue<PipelineJob> job_queue_{1};
+  std::atomic<bool> in_flight_{false};
+  std::atomic<bool> stopping_{false};
+  std::atomic<bool> probe_camera_now_{false};
+  std::atomic<int> active_recipe_{0};
+  std::atomic<std::int64_t> camera_alive_ns_{0};
+  std::uint64_t watchdog_usec_ = 0;
+  bool started_ = false;
+
+  Published<RequestRecord> latest_;
+  std::thread camera_thread_;
+  std::thread worker_thread_;
+};
+
+}  // namespace labelpose::server

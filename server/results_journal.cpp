@@ -1,0 +1,51 @@
+// SPDX-License-Identifier: Apache-2.0
+// The results journal: O_APPEND + one write per line, so lines are whole and never lost in-process.
+#include "server/results_journal.hpp"
+
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+#include <filesystem>
+
+namespace labelpose::server {
+
+ResultsJournal::~ResultsJournal() { close(); }
+
+Status ResultsJournal::open(const std::string& path) {
+  close();
+  if (path.empty()) return Status::Ok();
+  std::error_code ec;
+  const auto parent = std::filesystem::path(path).parent_path();
+  if (!parent.empty()) std::filesystem::create_directories(parent, ec);
+  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0640);
+  if (fd < 0)
+    return Status::Fail("output.journal: cannot open '" + path + "': " + std::strerror(errno));
+  fd_ = fd;
+  path_ = path;
+  return Status::Ok();
+}
+
+void ResultsJournal::close() {
+  if (fd_ >= 0) ::close(fd_);
+  fd_ = -1;
+  path_.clear();
+}
+
+Status ResultsJournal::append(const std::string& json_object) {
+  if (fd_ < 0) return Status::Ok();
+  const std::string line = json_object + "\n";
+  std::size_t done = 0;
+  while (done < line.size()) {
+    const ssize_t n = ::write(fd_, line.data() + done, line.size() - done);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      return Status::Fail("journal '" + path_ + "': " + std::strerror(errno));
+    }
+    done += static_cast<std::size_t>(n);
+  }
+  return Status::Ok();
+}
+
+}  // namespace labelpose::server
