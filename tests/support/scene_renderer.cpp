@@ -806,9 +806,11 @@ Scene render_scene(const RigGeometry& rig, const SceneOptions& options,
     if (n.dot(spec.centroid_mm) > 0) n = -n;
     const double leg = spec.cut_corner_index >= 0 ? rng.uniform(0.15, 0.30) * spec.short_mm : 0;
     Rng local(rng.next());
-    world.surfaces.push_back(
+    Surface s =
         make_label_surface(local, spec.centroid_mm, n, spec.in_plane_deg * kDeg, spec.long_mm,
-                           spec.short_mm, spec.cut_corner_index, leg, static_cast<int>(i)));
+                           spec.short_mm, spec.cut_corner_index, leg, static_cast<int>(i));
+    paint(local, s);
+    world.surfaces.push_back(std::move(s));
   }
   return finish(rig, options, world, seed);
 }
