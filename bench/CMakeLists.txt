@@ -2,6 +2,15 @@
 # Benchmark programs: they print figures (accuracy, speed) and assert nothing. Results go into
 # docs/performance.md. Each bench_<name>.cpp is one program.
 
+# The scene renderer benchmark and the scene writer (renderer helper). They need tests/support.
+if(TARGET labelpose_test_support)
+  foreach(program bench_pipeline render_scenes)
+    add_executable(${program} ${program}.cpp)
+    target_link_libraries(${program} PRIVATE labelpose_test_support labelpose_pipeline)
+    labelpose_set_options(${program})
+  endforeach()
+endif()
+
 # Grab benchmark over two loopback GigE fake cameras (drivers helper). Needs root for its netns.
 add_executable(bench_grab bench_grab.cpp)
 target_link_libraries(bench_grab PRIVATE labelpose_drivers)
