@@ -51,3 +51,16 @@ if(LABELPOSE_BUILD_BENCH)
 endif()
 
 install(DIRECTORY docs/ DESTINATION ${CMAKE_INSTALL_DOCDIR})
+
+# The systemd unit names the installed paths; rewrite them for the chosen prefix.
+file(READ ${PROJECT_SOURCE_DIR}/systemd/labelposed.service _labelposed_unit)
+string(REPLACE "/usr/sbin/labelposed" "${CMAKE_INSTALL_FULL_SBINDIR}/labelposed" _labelposed_unit
+       "${_labelposed_unit}")
+string(REPLACE "/etc/labelpose/" "${CMAKE_INSTALL_FULL_SYSCONFDIR}/labelpose/" _labelposed_unit
+       "${_labelposed_unit}")
+file(WRITE ${PROJECT_BINARY_DIR}/systemd/labelposed.service "${_labelposed_unit}")
+set(LABELPOSE_SYSTEMD_UNITDIR "${CMAKE_INSTALL_PREFIX}/lib/systemd/system"
+    CACHE PATH "Where labelposed.service is installed")
+install(FILES ${PROJECT_BINARY_DIR}/systemd/labelposed.service
+        DESTINATION ${LABELPOSE_SYSTEMD_UNITDIR})
+install(FILES config/demo.yaml DESTINATION ${CMAKE_INSTALL_DATADIR}/labelpose)

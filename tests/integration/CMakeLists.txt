@@ -1,0 +1,26 @@
+# SPDX-License-Identifier: Apache-2.0
+# End-to-end tests of labelposed (a child process on 127.0.0.1) and checks of its systemd unit.
+file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+add_executable(labelpose_tests_integration ${sources})
+target_link_libraries(labelpose_tests_integration PRIVATE Catch2::Catch2WithMain
+                      labelpose_test_support labelpose_pipeline labelpose_protocol
+                      PkgConfig::MODBUS ${OpenCV_LIBS})
+target_compile_definitions(labelpose_tests_integration PRIVATE
+  LABELPOSE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  LABELPOSED_PATH="$<TARGET_FILE:labelposed>")
+labelpose_set_options(labelpose_tests_integration)
+add_dependencies(labelpose_tests_integration labelposed)
+# `threads`: CI runs these under ASan and TSan (the daemon is built with the same sanitizer).
+catch_discover_tests(labelpose_tests_integration TEST_PREFIX "integration: "
+                     WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
+                     PROPERTIES LABELS "integration;threads" TIMEOUT 600)
+
+set(unit ${PROJECT_SOURCE_DIR}/systemd/labelposed.service)
+set(check ${CMAKE_CURRENT_SOURCE_DIR}/check_systemd_unit.sh)
+add_test(NAME "integration: systemd-analyze verify labelposed.service"
+         COMMAND ${check} verify ${unit} $<TARGET_FILE:labelposed>)
+add_test(NAME "integration: systemd-analyze security --offline=true <= 2.0"
+         COMMAND ${check} security ${unit} $<TARGET_FILE:labelposed>)
+set_tests_properties("integration: systemd-analyze verify labelposed.service"
+                     "integration: systemd-analyze security --offline=true <= 2.0"
+                     PROPERTIES LABELS "integration;systemd" TIMEOUT 60)

@@ -1,0 +1,291 @@
+// SPDX-License-Identifier: Apache-2.0
+// The integration harness: files on disk, a child labelposed, a notify socket, a PLC client.
+#include "tests/integration/daemon_harness.hpp"
+
+#include <fcntl.h>
+#include <poll.h>
+#include <signal.h>
+#include <sys/prctl.h>
+#include <sys/socket.h>
+#include <sys/un.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <opencv2/imgcodecs.hpp>
+#include <sstream>
+#include <thread>
+
+#include "pipeline/stereo_calibration.hpp"
+
+namespace labelpose::itest {
+
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+TempDir::TempDir() {
+  char templ[] = "/tmp/labelpose-itest-XXXXXX";
+  const char* p = mkdtemp(templ);
+  path_ = p ? p : "";
+}
+
+TempDir::~TempDir() {
+  std::error_code ec;
+  if (!path_.empty()) fs::remove_all(path_, ec);
+}
+
+std::vector<testing::LabelSpec> three_labels() {
+  return {
+      {{-220, -80, 1400}, {0.10, 0.05, -1}, 15, 110, 70, -1},
+      {{30, 60, 1500}, {-0.05, 0.12, -1}, -30, 130, 80, -1},
+      {{260, -40, 1450}, {0.0, -0.08, -1}, 60, 95, 65, -1},
+  };
+}
+
+std::vector<testing::TruthLabel> write_scene(const std::string& dir,
+                                             const std::vector<testing::LabelSpec>& specs,
+                                             int pairs) {
+  const testing::RigGeometry rig = testing::RigGeometry::paper();
+  testing::SceneOptions options;
+  std::vector<testing::TruthLabel> truth;
+  for (int i = 0; i < pairs; ++i) {
+    const testing::Scene scene =
+        testing::render_scene(rig, options, specs, static_cast<std::uint64_t>(1000 + i));
+    char name[16];
+    std::snprintf(name, sizeof name, "%03d", i);
+    const fs::path d = fs::path(dir) / "scenes" / name;
+    fs::create_directories(d);
+    cv::imwrite((d / "left.png").string(), scene.left);
+    cv::imwrite((d / "right.png").string(), scene.right);
+    if (i == 0) {
+      truth = scene.labels;
+      (void)save_stereo_calibration(scene.calib, dir + "/calib.yaml");
+    }
+  }
+  return truth;
+}
+
+std::string write_config(const std::string& dir, const std::string& name, const std::string& extra,
+                         const std::string& modbus_extra, const std::string& cameras_extra) {
+  const std::string path = dir + "/" + name;
+  std::ofstream out(path);
+  out << "calibration: " << dir << "/calib.yaml\n"
+      << "cameras:\n"
+      << "  driver: files\n"
+      << "  left:  {glob: \"" << dir << "/scenes/*/left.png\"}\n"
+      << "  right: {glob: \"" << dir << "/scenes/*/right.png\"}\n"
+      << cameras_extra << "modbus:\n"
+      << "  listen: 127.0.0.1\n"
+      << "  port: 0\n"
+      << modbus_extra << "output:\n"
+      << "  journal: " << dir << "/journal.jsonl\n"
+      << "diagnostics:\n"
+      << "  dir: " << dir << "/diag\n"
+      << "  keep: 2\n"
+      << "server:\n"
+      << "  reconnect_interval_ms: 200\n"
+      << extra;
+  return path;
+}
+
+DaemonProcess::DaemonProcess(std::string work_dir) : dir_(std::move(work_dir)) {}
+
+DaemonProcess::~DaemonProcess() {
+  if (pid_ > 0) {
+    ::kill(pid_, SIGKILL);
+    int st = 0;
+    ::waitpid(pid_, &st, 0);
+  }
+  if (notify_fd_ >= 0) ::close(notify_fd_);
+}
+
+bool DaemonProcess::start(const std::string& config_path,
+                          const std::map<std::string, std::string>& env, bool wait_ready) {
+  notify_path_ = dir_ + "/notify.sock";
+  ::unlink(notify_path_.c_str());
+  notify_fd_ = ::socket(AF_UNIX, SOCK_DGRAM | SOCK_CLOEXEC | SOCK_NONBLOCK, 0);
+  sockaddr_un addr{};
+  addr.sun_family = AF_UNIX;
+  std::snprintf(addr.sun_path, sizeof addr.sun_path, "%s", notify_path_.c_str());
+  if (::bind(notify_fd_, reinterpret_cast<sockaddr*>(&addr), sizeof addr) != 0) return false;
+
+  const std::string log_path = dir_ + "/daemon.log";
+  pid_ = ::fork();
+  if (pid_ < 0) return false;
+  if (pid_ == 0) {
+    ::prctl(PR_SET_PDEATHSIG, SIGKILL);
+    const int fd = ::open(log_path.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
+    if (fd >= 0) {
+      ::dup2(fd, STDOUT_FILENO);
+      ::dup2(fd, STDERR_FILENO);
+    }
+    ::setenv("NOTIFY_SOCKET", notify_path_.c_str(), 1);
+    for (const auto& [k, v] : env) ::setenv(k.c_str(), v.c_str(), 1);
+    const char* argv[] = {"labelposed", "--config", config_path.c_str(), nullptr};
+    ::execv(LABELPOSED_PATH, const_cast<char* const*>(argv));
+    std::_Exit(127);
+  }
+  if (!wait_ready) return true;
+  // Pipelines are built for every recipe before READY; under sanitizers that takes a while.
+  const auto ready = wait_notify("READY=1", std::chrono::seconds(120));
+  if (!ready) return false;
+  const auto pos = ready->find("serving Modbus on ");
+  if (pos == std::string::npos) return false;
+  const auto colon = ready->find(':', pos + 18);
+  port_ = std::atoi(ready->c_str() + colon + 1);
+  return port_ > 0;
+}
+
+std::optional<std::string> DaemonProcess::wait_notify(const std::string& needle,
+                                                      std::chrono::milliseconds timeout) {
+  const auto deadline = Clock::now() + timeout;
+  char buf[4096];
+  while (Clock::now() < deadline) {
+    pollfd p{notify_fd_, POLLIN, 0};
+    ::poll(&p, 1, 50);
+    const ssize_t n = ::recv(notify_fd_, buf, sizeof buf - 1, 0);
+    if (n > 0) {
+      const std::string msg(buf, static_cast<std::size_t>(n));
+      if (msg.find(needle) != std::string::npos) return msg;
+      continue;
+    }
+    int st = 0;
+    if (pid_ > 0 && ::waitpid(pid_, &st, WNOHANG) == pid_) {
+      pid_ = -1;  // exited before sending it
+      return std::nullopt;
+    }
+  }
+  return std::nullopt;
+}
+
+void DaemonProcess::send_signal(int signo) const {
+  if (pid_ > 0) ::kill(pid_, signo);
+}
+
+std::optional<int> DaemonProcess::wait_exit(std::chrono::milliseconds timeout) {
+  const auto deadline = Clock::now() + timeout;
+  while (pid_ > 0) {
+    int st = 0;
+    if (::waitpid(pid_, &st, WNOHANG) == pid_) {
+      pid_ = -1;
+      return WIFEXITED(st) ? WEXITSTATUS(st) : -WTERMSIG(st);
+    }
+    if (Clock::now() >= deadline) return std::nullopt;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  return std::nullopt;
+}
+
+std::string DaemonProcess::log() const {
+  std::ifstream in(dir_ + "/daemon.log");
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+bool DaemonProcess::wait_log(const std::string& needle, std::chrono::milliseconds timeout) const {
+  const auto deadline = Clock::now() + timeout;
+  while (Clock::now() < deadline) {
+    if (log().find(needle) != std::string::npos) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  return false;
+}
+
+PlcView decode_view(const std::vector<std::uint16_t>& r, protocol::WordOrder order) {
+  namespace reg = protocol::reg;
+  PlcView v;
+  if (r.size() < 58) return v;
+  auto at = [&](std::uint16_t a) { return r[a - 100]; };
+  auto f32 = [&](std::uint16_t a) { return double(protocol::decode_f32(&r[a - 100], order)); };
+  auto v3 = [&](std::uint16_t a) { return cv::Vec3d(f32(a), f32(a + 2), f32(a + 4)); };
+  v.heartbeat = at(reg::kHeartbeat);
+  v.ack_id = at(reg::kAckId);
+  v.done_id = at(reg::kDoneId);
+  v.status = at(reg::kStatus);
+  v.label_count = at(reg::kLabelCount);
+  v.result_index = at(reg::kResultIndex);
+  v.frame_seq = protocol::decode_u32(&r[reg::kFrameSeq - 100], order);
+  v.cycle_ms = protocol::decode_u32(&r[reg::kCycleMs - 100], order);
+  v.centroid_mm = v3(reg::kCentroid);
+  v.x_axis = v3(reg::kXAxis);
+  v.y_axis = v3(reg::kYAxis);
+  v.z_axis = v3(reg::kZAxis);
+  v.euler = v3(reg::kEuler);
+  v.score = f32(reg::kScore);
+  v.matches = at(reg::kMatches);
+  v.long_mm = f32(reg::kLongSide);
+  v.short_mm = f32(reg::kShortSide);
+  v.captured_id = at(reg::kCapturedId);
+  v.recipe = at(reg::kRecipe);
+  return v;
+}
+
+PlcClient::PlcClient(int port, const char* host) {
+  ctx_ = modbus_new_tcp(host, port);
+  if (ctx_ == nullptr) return;
+  modbus_set_response_timeout(ctx_, 2, 0);
+  connected_ = modbus_connect(ctx_) == 0;
+}
+
+PlcClient::~PlcClient() {
+  if (ctx_ != nullptr) {
+    modbus_close(ctx_);
+    modbus_free(ctx_);
+  }
+}
+
+bool PlcClient::send(std::uint16_t command, std::uint16_t argument, std::uint16_t request_id) {
+  const std::uint16_t words[3] = {command, argument, request_id};
+  return connected_ && modbus_write_registers(ctx_, 0, 3, words) == 3;
+}
+
+std::vector<std::uint16_t> PlcClient::read(int address, int count) {
+  std::vector<std::uint16_t> regs(static_cast<std::size_t>(count));
+  if (!connected_ || modbus_read_registers(ctx_, address, count, regs.data()) != count) return {};
+  return regs;
+}
+
+bool PlcClient::wait_done(std::uint16_t request_id, std::chrono::milliseconds timeout) {
+  const auto deadline = Clock::now() + timeout;
+  while (Clock::now() < deadline) {
+    const auto r = read(protocol::reg::kDoneId, 1);
+    if (!r.empty() && r[0] == request_id) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  return false;
+}
+
+PlcView PlcClient::view(protocol::WordOrder order) { return decode_view(read(100, 58), order); }
+
+std::optional<PlcView> PlcClient::run(std::uint16_t command, std::uint16_t argument,
+                                      std::uint16_t id, std::chrono::milliseconds timeout,
+                                      protocol::WordOrder order) {
+  if (!send(command, argument, id) || !wait_done(id, timeout)) return std::nullopt;
+  return view(order);
+}
+
+std::pair<int, double> nearest_truth(const std::vector<testing::TruthLabel>& truth,
+                                     const cv::Vec3d& centroid_mm) {
+  int best = -1;
+  double best_d = 1e18;
+  for (std::size_t i = 0; i < truth.size(); ++i) {
+    const double d = cv::norm(truth[i].pose.centroid_mm - centroid_mm);
+    if (d < best_d) {
+      best_d = d;
+      best = static_cast<int>(i);
+    }
+  }
+  return {best, best_d};
+}
+
+double angle_deg(const cv::Vec3d& a, const cv::Vec3d& b) {
+  const double c = a.dot(b) / (cv::norm(a) * cv::norm(b));
+  return std::acos(std::clamp(c, -1.0, 1.0)) * 180.0 / M_PI;
+}
+
+}  // namespace labelpose::itest

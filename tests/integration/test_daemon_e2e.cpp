@@ -1,0 +1,325 @@
+// SPDX-License-Identifier: Apache-2.0
+// labelposed end to end: files driver on rendered scenes of known truth, a PLC over 127.0.0.1.
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <signal.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <catch2/catch.hpp>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <set>
+#include <thread>
+
+#include "tests/integration/daemon_harness.hpp"
+
+using namespace labelpose::itest;
+using labelpose::protocol::PlcStatus;
+using labelpose::protocol::WordOrder;
+using std::chrono::milliseconds;
+using std::chrono::seconds;
+
+namespace {
+
+constexpr std::uint16_t kLocate = 1, kSelect = 2, kReset = 3, kRecipe = 4;
+std::uint16_t code(PlcStatus s) { return static_cast<std::uint16_t>(s); }
+
+// The published pose must be one of the truth labels (centroid, normal, long axis).
+void check_against_truth(const PlcView& v, const std::vector<labelpose::testing::TruthLabel>& t) {
+  const auto [index, distance_mm] = nearest_truth(t, v.centroid_mm);
+  INFO("published centroid " << v.centroid_mm << ", nearest truth " << index << " at "
+                             << distance_mm << " mm");
+  REQUIRE(index >= 0);
+  CHECK(distance_mm < 5.0);
+  const auto& truth = t[static_cast<std::size_t>(index)].pose;
+  CHECK(angle_deg(v.z_axis, truth.z_axis) < 3.0);
+  // The long axis has a sign ambiguity (a rectangle looks the same turned by 180 degrees).
+  CHECK(std::min(angle_deg(v.x_axis, truth.x_axis), angle_deg(v.x_axis, -truth.x_axis)) < 3.0);
+  CHECK(v.long_mm == Approx(truth.long_side_mm).margin(3.0));
+  CHECK(v.short_mm == Approx(truth.short_side_mm).margin(3.0));
+}
+
+std::vector<nlohmann::json> journal_lines(const std::string& path) {
+  std::vector<nlohmann::json> lines;
+  std::ifstream in(path);
+  for (std::string line; std::getline(in, line);) lines.push_back(nlohmann::json::parse(line));
+  return lines;
+}
+
+}  // namespace
+
+TEST_CASE("LOCATE publishes the truth's pose, SELECT pages, a bad index is refused, journal",
+          "[integration][threads]") {
+  TempDir dir;
+  const auto truth = write_scene(dir.path(), three_labels());
+  DaemonProcess daemon(dir.path());
+  REQUIRE(daemon.start(write_config(dir.path(), "d.yaml")));
+  PlcClient plc(daemon.port());
+  REQUIRE(plc.connected());
+
+  const auto v = plc.run(kLocate, 0, 7);
+  REQUIRE(v);
+  INFO(daemon.log());
+  CHECK(v->ack_id == 7);
+  REQUIRE(v->status == code(PlcStatus::kOk));
+  CHECK(v->label_count == truth.size());
+  CHECK(v->result_index == 0);
+  CHECK(v->captured_id == 7);
+  CHECK(v->frame_seq >= 1);
+  check_against_truth(*v, truth);
+
+  // Paging: every published result is a different truth label.
+  std::set<int> seen{nearest_truth(truth, v->centroid_mm).first};
+  for (std::uint16_t k = 1; k < v->label_count; ++k) {
+    const auto page = plc.run(kSelect, k, static_cast<std::uint16_t>(7 + k));
+    REQUIRE(page);
+    CHECK(page->status == code(PlcStatus::kOk));
+    CHECK(page->result_index == k);
+    check_against_truth(*page, truth);
+    seen.insert(nearest_truth(truth, page->centroid_mm).first);
+  }
+  CHECK(seen.size() == v->label_count);
+
+  const auto bad = plc.run(kSelect, v->label_count, 100);
+  REQUIRE(bad);
+  CHECK(bad->status == code(PlcStatus::kBadIndex));
+
+  // The journal has the LOCATE, flushed as soon as it was done (the daemon still runs).
+  const auto lines = journal_lines(dir.file("journal.jsonl"));
+  REQUIRE(lines.size() == 1);
+  CHECK(lines[0]["request_id"] == 7);
+  CHECK(lines[0]["status"] == "OK");
+  CHECK(lines[0]["labels"].size() == truth.size());
+  // Diagnostics: the annotated image of the request.
+  CHECK(std::distance(std::filesystem::directory_iterator(dir.file("diag")),
+                      std::filesystem::directory_iterator{}) == 1);
+
+  daemon.send_signal(SIGTERM);
+  CHECK(daemon.wait_exit(seconds(5)) == 0);
+}
+
+TEST_CASE("an independent client (pymodbus) drives the handshake and reads the same pose",
+          "[integration][threads]") {
+  TempDir dir;
+  const auto truth = write_scene(dir.path(), three_labels());
+  DaemonProcess daemon(dir.path());
+  REQUIRE(daemon.start(write_config(dir.path(), "d.yaml")));
+  const std::string out = dir.file("py.json");
+  const std::string cmd = std::string("/usr/bin/python3 ") + LABELPOSE_SOURCE_DIR +
+                          "/tests/integration/pymodbus_peer.py 127.0.0.1 " +
+                          std::to_string(daemon.port()) + " 41 > " + out;
+  REQUIRE(std::system(cmd.c_str()) == 0);
+  std::ifstream in(out);
+  const auto j = nlohmann::json::parse(in);
+  INFO(j.dump());
+  REQUIRE(j["done_id"] == 41);
+  REQUIRE(j["status"] == 0);
+  std::vector<std::uint16_t> regs = j["registers"].get<std::vector<std::uint16_t>>();
+  const PlcView v = decode_view(regs, WordOrder::kBig);
+  check_against_truth(v, truth);
+
+  // mbpoll, a third implementation, reads the same done_id (1-based reference 103).
+  const std::string mb = "mbpoll -m tcp -p " + std::to_string(daemon.port()) +
+                         " -a 1 -t 4 -r 103 -c 1 -1 127.0.0.1 > " + dir.file("mb.txt");
+  REQUIRE(std::system(mb.c_str()) == 0);
+  std::ifstream mbin(dir.file("mb.txt"));
+  const std::string mbtext((std::istreambuf_iterator<char>(mbin)), {});
+  CHECK(mbtext.find("[103]: \t41") != std::string::npos);
+}
+
+TEST_CASE("BUSY while a LOCATE runs, BAD_COMMAND, and no old result under a new done_id",
+          "[integration][threads]") {
+  TempDir dir;
+  write_scene(dir.path(), three_labels());
+  DaemonProcess daemon(dir.path());
+  REQUIRE(daemon.start(write_config(dir.path(), "d.yaml")));
+  PlcClient plc(daemon.port());
+  REQUIRE(plc.connected());
+
+  REQUIRE(plc.send(kLocate, 0, 1));
+  // The second LOCATE arrives while the first runs (the pipeline takes far longer than a write).
+  const auto busy = plc.run(kLocate, 0, 2, seconds(5));
+  REQUIRE(busy);
+  CHECK(busy->status == code(PlcStatus::kBusy));
+  CHECK(busy->label_count == 0);
+  REQUIRE(plc.wait_done(1, seconds(60)));
+  CHECK(plc.view().status == code(PlcStatus::kOk));
+
+  const auto bad = plc.run(9, 0, 3);
+  REQUIRE(bad);
+  CHECK(bad->status == code(PlcStatus::kBadCommand));
+  CHECK(bad->label_count == 0);
+  CHECK(bad->centroid_mm == cv::Vec3d(0, 0, 0));
+}
+
+TEST_CASE("modbus.word_order: little puts the low word first", "[integration][threads]") {
+  TempDir dir;
+  const auto truth = write_scene(dir.path(), three_labels());
+  DaemonProcess daemon(dir.path());
+  REQUIRE(daemon.start(write_config(dir.path(), "d.yaml", "", "  word_order: little\n")));
+  PlcClient plc(daemon.port());
+  const auto v = plc.run(kLocate, 0, 5, seconds(60), WordOrder::kLittle);
+  REQUIRE(v);
+  REQUIRE(v->status == code(PlcStatus::kOk));
+  check_against_truth(*v, truth);
+  // Read as big-endian words, the same registers are not that pose.
+  const PlcView wrong = plc.view(WordOrder::kBig);
+  CHECK(cv::norm(wrong.centroid_mm - v->centroid_mm) > 1.0);
+}
+
+TEST_CASE("allowlist refuses 127.0.0.1 when it is not listed", "[integration][threads]") {
+  TempDir dir;
+  write_scene(dir.path(), three_labels());
+  DaemonProcess daemon(dir.path());
+  REQUIRE(daemon.start(write_config(dir.path(), "d.yaml", "", "  allow: [10.11.12.13]\n")));
+  PlcClient plc(daemon.port());
+  // The TCP connect may succeed before the server closes it; no request gets an answer.
+  CHECK(plc.read(100, 1).empty());
+}
+
+TEST_CASE("16 clients at once; a malformed frame closes only its own connection",
+          "[integration][threads]") {
+  TempDir dir;
+  write_scene(dir.path(), three_labels());
+  DaemonProcess daemon(dir.path());
+  REQUIRE(daemon.start(write_config(dir.path(), "d.yaml")));
+  std::vector<std::unique_ptr<PlcClient>> clients;
+  for (int i = 0; i < 16; ++i) {
+    clients.push_back(std::make_unique<PlcClient>(daemon.port()));
+    REQUIRE(clients.back()->connected());
+    REQUIRE(clients.back()->read(100, 4).size() == 4);
+  }
+  // A raw socket that sends an MBAP header with a length of 0: not Modbus.
+  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_port = htons(static_cast<std::uint16_t>(daemon.port()));
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  REQUIRE(::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0);
+  const unsigned char junk[] = {0x00, 0x01, 0x12, 0x34, 0x00, 0x00, 0xff, 0xff};
+  REQUIRE(::send(fd, junk, sizeof junk, 0) == static_cast<ssize_t>(sizeof junk));
+  timeval tv{5, 0};
+  ::setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+  char buf[64];
+  CHECK(::recv(fd, buf, sizeof buf, 0) == 0);  // closed by the server
+  ::close(fd);
+  for (auto& c : clients) CHECK(c->read(100, 4).size() == 4);
+  // And they can still run the handshake.
+  const auto v = clients[3]->run(kLocate, 0, 77);
+  REQUIRE(v);
+  CHECK(v->status == code(PlcStatus::kOk));
+  CHECK(clients[11]->view().done_id == 77);
+}
+
+TEST_CASE("SIGHUP: a bad file is rejected and the running config stays; a good one applies",
+          "[integration][threads]") {
+  TempDir dir;
+  write_scene(dir.path(), three_labels());
+  const std::string config = write_config(dir.path(), "d.yaml");
+  DaemonProcess daemon(dir.path());
+  REQUIRE(daemon.start(config));
+  PlcClient plc(daemon.port());
+  const auto before = plc.run(kRecipe, 5, 1, seconds(5));
+  REQUIRE(before);
+  CHECK(before->status == code(PlcStatus::kBadIndex));
+
+  // A typo: rejected with file:line:column:key, the daemon keeps serving the old config.
+  {
+    std::ofstream(config, std::ios::app)
+        << "recipes:\n  - {number: 5, name: small, pipeline: {matchin: {ratio: 0.7}}}\n";
+  }
+  daemon.send_signal(SIGHUP);
+  REQUIRE(daemon.wait_log("reload rejected", seconds(30)));
+  CHECK(daemon.log().find("pipeline.matchin: unknown key") != std::string::npos);
+  const auto still = plc.run(kRecipe, 5, 2, seconds(5));
+  REQUIRE(still);
+  CHECK(still->status == code(PlcStatus::kBadIndex));
+  const auto locate = plc.run(kLocate, 0, 3);
+  REQUIRE(locate);
+  CHECK(locate->status == code(PlcStatus::kOk));
+
+  // The fixed file adds recipe 5.
+  write_config(dir.path(), "d.yaml",
+               "recipes:\n  - {number: 5, name: small, pipeline: {matching: {ratio: 0.7}}}\n");
+  daemon.send_signal(SIGHUP);
+  REQUIRE(daemon.wait_log("reload: " + config + " applied", seconds(30)));
+  const auto after = plc.run(kRecipe, 5, 4, seconds(5));
+  REQUIRE(after);
+  CHECK(after->status == code(PlcStatus::kOk));
+  CHECK(after->recipe == 5);
+  const auto locate5 = plc.run(kLocate, 0, 6);
+  REQUIRE(locate5);
+  CHECK(locate5->status == code(PlcStatus::kOk));
+  const auto lines = journal_lines(dir.file("journal.jsonl"));
+  REQUIRE(lines.size() == 2);
+  CHECK(lines[1]["recipe"] == 5);
+}
+
+TEST_CASE("SIGTERM stops cleanly, also with a LOCATE running", "[integration][threads]") {
+  TempDir dir;
+  write_scene(dir.path(), three_labels());
+  DaemonProcess daemon(dir.path());
+  REQUIRE(daemon.start(write_config(dir.path(), "d.yaml")));
+  PlcClient plc(daemon.port());
+  REQUIRE(plc.send(kLocate, 0, 1));
+  daemon.send_signal(SIGTERM);
+  CHECK(daemon.wait_notify("STOPPING=1", seconds(5)));
+  CHECK(daemon.wait_exit(seconds(10)) == 0);
+  CHECK(daemon.log().find("stopped") != std::string::npos);
+}
+
+TEST_CASE("camera loss: CAMERA_ERROR while the files driver fails, OK again when it is back",
+          "[integration][threads]") {
+  TempDir dir;
+  write_scene(dir.path(), three_labels());
+  const std::string flag = dir.file("camera-lost");
+  DaemonProcess daemon(dir.path());
+  REQUIRE(
+      daemon.start(write_config(dir.path(), "d.yaml", "", "", "  lost_flag_file: " + flag + "\n")));
+  PlcClient plc(daemon.port());
+  const auto ok = plc.run(kLocate, 0, 1);
+  REQUIRE(ok);
+  CHECK(ok->status == code(PlcStatus::kOk));
+
+  { std::ofstream(flag) << "lost\n"; }
+  const auto lost = plc.run(kLocate, 0, 2);
+  REQUIRE(lost);
+  CHECK(lost->status == code(PlcStatus::kCameraError));
+  CHECK(lost->label_count == 0);
+  // While lost, the daemon keeps serving: reads work and LOCATE answers CAMERA_ERROR.
+  const auto again = plc.run(kLocate, 0, 3, seconds(5));
+  REQUIRE(again);
+  CHECK(again->status == code(PlcStatus::kCameraError));
+
+  std::filesystem::remove(flag);
+  REQUIRE(daemon.wait_log("camera back", seconds(30)));
+  const auto back = plc.run(kLocate, 0, 4);
+  REQUIRE(back);
+  CHECK(back->status == code(PlcStatus::kOk));
+  const auto lines = journal_lines(dir.file("journal.jsonl"));
+  REQUIRE(lines.size() == 3);  // 1 OK, 2 CAMERA_ERROR (3 was refused by the server), 4 OK
+  CHECK(lines[1]["status"] == "CAMERA_ERROR");
+}
+
+TEST_CASE("the systemd watchdog is fed while the daemon works", "[integration][threads]") {
+  TempDir dir;
+  write_scene(dir.path(), three_labels());
+  DaemonProcess daemon(dir.path());
+  REQUIRE(daemon.start(write_config(dir.path(), "d.yaml"), {{"WATCHDOG_USEC", "1000000"}}));
+  CHECK(daemon.wait_notify("WATCHDOG=1", seconds(5)));
+  CHECK(daemon.wait_notify("WATCHDOG=1", seconds(5)));
+}
+
+TEST_CASE("a config error stops the start with file:line:column and key", "[integration]") {
+  TempDir dir;
+  write_scene(dir.path(), three_labels());
+  const std::string config = write_config(dir.path(), "d.yaml", "", "  port: 99999\n");
+  DaemonProcess daemon(dir.path());
+  REQUIRE(daemon.start(config, {}, false));
+  CHECK(daemon.wait_exit(seconds(30)) == 1);
+  CHECK(daemon.log().find(config + ":9:9: modbus.port: expected an integer in [0, 65535], got "
+                                   "\"99999\"") != std::string::npos);
+}
