@@ -372,6 +372,9 @@ int main(int argc, char** argv) {
         "centroid error mean (mm)", [&](const MethodStats& s) { return fmt(mean(s.centroid), 3); },
         "");
     row(
+        "centroid error median (mm)",
+        [&](const MethodStats& s) { return fmt(median(s.centroid), 3); }, "");
+    row(
         "centroid error p95 (mm)",
         [&](const MethodStats& s) { return fmt(percentile(s.centroid, 0.95), 3); }, "");
     row(

@@ -64,7 +64,7 @@ int usage() {
   std::fprintf(
       stderr,
       "usage: render_scenes --out DIR [--count N] [--seed S] [--geometry paper|close|mid]\n"
-      "  writes DIR/calib.yaml and DIR/scene_NNN/{left.png,right.png,truth.json}\n");
+      "  writes DIR/calib.yaml and DIR/scene_000.../{left.png,right.png,truth.json}\n");
   return 2;
 }
 
@@ -114,7 +114,7 @@ int main(int argc, char** argv) {
     const std::uint64_t scene_seed = seed + static_cast<std::uint64_t>(i);
     const Scene scene = render_scene(rig, SceneOptions{}, scene_seed);
     char name[32];
-    std::snprintf(name, sizeof name, "scene_%03d", i + 1);
+    std::snprintf(name, sizeof name, "scene_%03d", i);
     const fs::path dir = fs::path(out) / name;
     fs::create_directories(dir, ec);
     const std::vector<int> png{cv::IMWRITE_PNG_COMPRESSION, 9};
