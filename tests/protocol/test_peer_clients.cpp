@@ -97,6 +97,11 @@ TEST_CASE("peer: mbpoll writes 0..2 in one request and reads done_id", "[protoco
   INFO(out);
   CHECK(out.find("[102]: \t77") != std::string::npos);
   CHECK(out.find("[103]: \t0") != std::string::npos);
+  // The centroid as floats, high word first (-B), as docs/modbus.md shows it.
+  const auto floats = run(base + "-t 4:float -B -r 110 -c 3 127.0.0.1 2>&1");
+  INFO(floats.out);
+  CHECK(floats.exit_code == 0);
+  CHECK(floats.out.find("[114]: \t500") != std::string::npos);
   // A write into the server's block is refused.
   const auto refused = run(base + "-r 102 127.0.0.1 5 2>&1");
   INFO(refused.out);
