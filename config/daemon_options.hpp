@@ -53,12 +53,10 @@ struct LogOptions {
 struct ServerOptions {
   int grab_timeout_ms = 2000;        ///< one pair must arrive within this, else CAMERA_ERROR
   int reconnect_interval_ms = 1000;  ///< camera re-open attempts while it is lost
-  int stop_timeout_ms = 1500;        ///< SIGTERM: threads must have joined by then
 
   [[nodiscard]] Status validate() const {
     if (grab_timeout_ms <= 0) return Status::Fail("server.grab_timeout_ms must be > 0");
     if (reconnect_interval_ms <= 0) return Status::Fail("server.reconnect_interval_ms must be > 0");
-    if (stop_timeout_ms <= 0) return Status::Fail("server.stop_timeout_ms must be > 0");
     return Status::Ok();
   }
 };

@@ -54,4 +54,3 @@ log:
 server:
   grab_timeout_ms: 2000
   reconnect_interval_ms: 1000
-  stop_timeout_ms: 1500

@@ -226,7 +226,6 @@ const FieldTable<ServerOptions>& Mapping<ServerOptions>::fields() {
   static const FieldTable<S> t = {
       field("grab_timeout_ms", &S::grab_timeout_ms, at_least(1)),
       field("reconnect_interval_ms", &S::reconnect_interval_ms, at_least(1)),
-      field("stop_timeout_ms", &S::stop_timeout_ms, at_least(1)),
   };
   return t;
 }
