@@ -16,3 +16,19 @@ add_executable(bench_grab bench_grab.cpp)
 target_link_libraries(bench_grab PRIVATE labelpose_drivers)
 target_include_directories(bench_grab PRIVATE ${PROJECT_SOURCE_DIR}/tests/drivers)
 labelpose_set_options(bench_grab)
+
+# Modbus handshake latency over loopback with an instant fake daemon (Modbus helper).
+add_executable(bench_modbus bench_modbus.cpp)
+target_link_libraries(bench_modbus PRIVATE labelpose_protocol)
+target_include_directories(bench_modbus PRIVATE ${PROJECT_SOURCE_DIR}/tests/protocol)
+labelpose_set_options(bench_modbus)
+
+# labelposed trigger-to-done_id latency over loopback and RSS after N requests (daemon helper).
+if(TARGET labelpose_test_support)
+  add_executable(bench_daemon bench_daemon.cpp)
+  target_link_libraries(bench_daemon PRIVATE labelpose_test_support labelpose_pipeline
+                        labelpose_protocol PkgConfig::MODBUS)
+  target_compile_definitions(bench_daemon PRIVATE LABELPOSED_PATH="$<TARGET_FILE:labelposed>")
+  add_dependencies(bench_daemon labelposed)
+  labelpose_set_options(bench_daemon)
+endif()
