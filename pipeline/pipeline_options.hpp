@@ -42,7 +42,7 @@ struct DetectionOptions {
   int border_margin_px = 4;   ///< quads closer than this to the image border are dropped
   double min_side_px = 12;    ///< shortest quad side accepted, full-resolution px
   double min_contrast = 25;   ///< label interior minus surrounding ring, grey levels
-  double min_solidity = 0.9;  ///< region outline area / polygon area (occlusion notches)
+  double min_solidity = 0.8;  ///< region outline area / polygon area (occlusion notches)
   double cut_corner_max_fraction = 0.45;  ///< chamfer length / shorter adjacent side, at most
   double corner_window_px = 5;            ///< cornerSubPix half window when the edge refiner is off
   Status validate() const;
@@ -68,7 +68,7 @@ struct ReconstructionOptions {
   int ransac_iterations = 100;          ///< hypotheses of the robust plane fit
   int min_plane_points = 6;             ///< fewer triangulated inliers: the label is dropped
   double corner_weight = 20;            ///< weight of each triangulated corner vs one feature point
-  double max_corner_transfer_px = 1.5;  ///< right corners vs left corners through the plane
+  double max_corner_transfer_px = 1.0;  ///< left/right corner pair: epipolar distance at most (px)
   Status validate() const;
 };
 

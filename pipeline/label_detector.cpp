@@ -1,0 +1,492 @@
+// SPDX-License-Identifier: Apache-2.0
+// Label detection: MSER at reduced resolution, outer contour per region, convex quads kept.
+#include "pipeline/label_detector.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <numeric>
+#include <opencv2/imgproc.hpp>
+
+namespace labelpose {
+namespace {
+
+// Half size of the closing that merges a label's paper pieces (detection-resolution px).
+constexpr int kCloseRadius = 2;
+
+double side(const cv::Point2d& a, const cv::Point2d& b) { return std::hypot(a.x - b.x, a.y - b.y); }
+
+double polygon_area(const std::array<cv::Point2d, 4>& c) {
+  double a = 0;
+  for (int i = 0; i < 4; ++i) {
+    const auto& p = c[i];
+    const auto& q = c[(i + 1) % 4];
+    a += p.x * q.y - q.x * p.y;
+  }
+  return 0.5 * a;
+}
+
+// Clockwise on screen (y down) means positive shoelace area; start at the corner nearest the
+// top-left so the order is deterministic.
+void normalise_order(LabelQuad& q) {
+  if (polygon_area(q.corners_px) < 0) {
+    std::reverse(q.corners_px.begin(), q.corners_px.end());
+    if (q.cut_index >= 0) q.cut_index = 3 - q.cut_index;
+  }
+  int start = 0;
+  double best = 1e300;
+  for (int i = 0; i < 4; ++i) {
+    const double s = q.corners_px[i].x + q.corners_px[i].y;
+    if (s < best) {
+      best = s;
+      start = i;
+    }
+  }
+  std::rotate(q.corners_px.begin(), q.corners_px.begin() + start, q.corners_px.end());
+  if (q.cut_index >= 0) q.cut_index = (q.cut_index - start + 4) % 4;
+}
+
+// Quad (or cut-corner pentagon) from an approximated polygon, in detection-scale pixels.
+bool quad_from_polygon(const std::vector<cv::Point>& poly, const DetectionOptions& o,
+                       LabelQuad& q) {
+  if (poly.size() == 4) {
+    for (int i = 0; i < 4; ++i) q.corners_px[i] = cv::Point2d(poly[i].x, poly[i].y);
+    return true;
+  }
+  if (poly.size() != 5) return false;
+  std::array<double, 5> len{};
+  for (int i = 0; i < 5; ++i) len[i] = side(poly[i], poly[(i + 1) % 5]);
+  const int s = static_cast<int>(std::min_element(len.begin(), len.end()) - len.begin());
+  const double neighbour = std::min(len[(s + 4) % 5], len[(s + 1) % 5]);
+  if (len[s] > o.cut_corner_max_fraction * neighbour) return false;
+  // The chamfer is edge s = (poly[s], poly[s+1]); the sides leading to it are (s-1 → s) and
+  // (s+2 → s+1). The missing corner is where they meet.
+  const cv::Point2d a0 = poly[(s + 4) % 5], a1 = poly[s];
+  const cv::Point2d b0 = poly[(s + 2) % 5], b1 = poly[(s + 1) % 5];
+  cv::Point2d corner;
+  if (!intersect_lines(a0, a1, b0, b1, corner)) return false;
+  // A real chamfer leaves the missing corner close by; far away means two nearly parallel sides.
+  if (side(corner, a1) > 2.0 * len[s] + 2.0) return false;
+  int k = 0;
+  for (int i = 0; i < 5; ++i) {
+    if (i == s) {
+      q.corners_px[k] = corner;
+      q.cut_index = k;
+      ++k;
+    } else if (i == (s + 1) % 5) {
+      continue;
+    } else {
+      q.corners_px[k++] = cv::Point2d(poly[i].x, poly[i].y);
+    }
+  }
+  // When s == 4 the chamfer wraps (poly[4], poly[0]): poly[0] was skipped and the corner was
+  // written last; the order around the polygon is still consistent.
+  q.cut_corner = true;
+  return k == 4;
+}
+
+// Mean grey inside the quad and in a ring around it (detection scale).
+void quad_contrast(const cv::Mat& img, LabelQuad& q, double ring_px, cv::Mat& scratch) {
+  cv::Point2d c(0, 0);
+  for (const auto& p : q.corners_px) c += p;
+  c *= 0.25;
+  std::array<cv::Point, 4> inner{}, outer{};
+  for (int i = 0; i < 4; ++i) {
+    cv::Point2d d = q.corners_px[i] - c;
+    const double n = std::max(1e-9, std::hypot(d.x, d.y));
+    const cv::Point2d in = q.corners_px[i] - d * (1.5 / n);
+    const cv::Point2d out = q.corners_px[i] + d * ((ring_px * 1.41 + 1.5) / n);
+    inner[i] = cv::Point(cvRound(in.x), cvRound(in.y));
+    outer[i] = cv::Point(cvRound(out.x), cvRound(out.y));
+  }
+  cv::Rect box = cv::boundingRect(std::vector<cv::Point>(outer.begin(), outer.end()));
+  box &= cv::Rect(0, 0, img.cols, img.rows);
+  if (box.area() <= 0) return;
+  scratch.create(box.size(), CV_8UC1);
+  scratch.setTo(0);
+  std::array<cv::Point, 4> oi{}, ii{};
+  for (int i = 0; i < 4; ++i) {
+    oi[i] = outer[i] - box.tl();
+    ii[i] = inner[i] - box.tl();
+  }
+  cv::fillConvexPoly(scratch, oi.data(), 4, cv::Scalar(1));
+  cv::fillConvexPoly(scratch, ii.data(), 4, cv::Scalar(2));
+  const cv::Mat roi = img(box);
+  std::array<int, 256> hist{};
+  double sum_ring = 0;
+  int n_in = 0, n_ring = 0;
+  for (int y = 0; y < roi.rows; ++y) {
+    const auto* m = scratch.ptr<std::uint8_t>(y);
+    const auto* g = roi.ptr<std::uint8_t>(y);
+    for (int x = 0; x < roi.cols; ++x) {
+      if (m[x] == 2) {
+        ++hist[g[x]];
+        ++n_in;
+      } else if (m[x] == 1) {
+        sum_ring += g[x];
+        ++n_ring;
+      }
+    }
+  }
+  // The paper level (80th percentile) rather than the mean: dense printing darkens the mean.
+  int level = 0, acc = 0;
+  while (level < 255 && acc + hist[level] <= 0.8 * n_in) acc += hist[level++];
+  q.mean_grey = n_in ? level : 0;
+  q.contrast = q.mean_grey - (n_ring ? sum_ring / n_ring : 255.0);
+}
+
+// Grey level below which `q` of the pixels inside `outer` but outside `inner` (when given) lie.
+// Printing darkens a label's mean but not its paper level, so nesting decisions use this.
+double paper_level(const cv::Mat& img, const std::array<cv::Point2d, 4>& outer,
+                   const std::array<cv::Point2d, 4>* inner, double q, cv::Mat& scratch) {
+  std::array<cv::Point, 4> o{}, in{};
+  for (int i = 0; i < 4; ++i) o[i] = cv::Point(cvRound(outer[i].x), cvRound(outer[i].y));
+  cv::Rect box = cv::boundingRect(std::vector<cv::Point>(o.begin(), o.end()));
+  box &= cv::Rect(0, 0, img.cols, img.rows);
+  if (box.area() <= 0) return 0;
+  scratch.create(box.size(), CV_8UC1);
+  scratch.setTo(0);
+  for (int i = 0; i < 4; ++i) o[i] -= box.tl();
+  cv::fillConvexPoly(scratch, o.data(), 4, cv::Scalar(1));
+  if (inner != nullptr) {
+    cv::Point2d c(0, 0);
+    for (const auto& p : *inner) c += 0.25 * p;
+    for (int i = 0; i < 4; ++i) {
+      // Grow the inner quad by 2 px so its anti-aliased outline is not counted as annulus.
+      const cv::Point2d d = (*inner)[i] - c;
+      const cv::Point2d p = (*inner)[i] + d * (2.0 / std::max(1e-9, std::hypot(d.x, d.y)));
+      in[i] = cv::Point(cvRound(p.x), cvRound(p.y)) - box.tl();
+    }
+    cv::fillConvexPoly(scratch, in.data(), 4, cv::Scalar(0));
+  }
+  std::array<int, 256> hist{};
+  int n = 0;
+  const cv::Mat roi = img(box);
+  for (int y = 0; y < roi.rows; ++y) {
+    const auto* m = scratch.ptr<std::uint8_t>(y);
+    const auto* g = roi.ptr<std::uint8_t>(y);
+    for (int x = 0; x < roi.cols; ++x) {
+      if (m[x]) {
+        ++hist[g[x]];
+        ++n;
+      }
+    }
+  }
+  if (n == 0) return 0;
+  const int target = static_cast<int>(q * n);
+  int acc = 0;
+  for (int v = 0; v < 256; ++v) {
+    acc += hist[v];
+    if (acc > target) return v;
+  }
+  return 255;
+}
+
+bool point_in_quad(const std::array<cv::Point2d, 4>& c, const cv::Point2d& p) {
+  for (int i = 0; i < 4; ++i) {
+    const cv::Point2d e = c[(i + 1) % 4] - c[i];
+    const cv::Point2d v = p - c[i];
+    if (e.x * v.y - e.y * v.x < 0) return false;  // clockwise on screen: inside is to the right
+  }
+  return true;
+}
+
+// A box top that carries a label is itself a bright convex quad, and at detection resolution a
+// small, densely printed label may not survive as a region of its own. Inside every kept quad,
+// the paper (brighter than cardboard) is separated by Otsu's threshold at full resolution; when
+// it forms a clearly smaller quad whose paper level stands out from the rest, that is the label.
+bool find_inner_label(const cv::Mat& gray, const LabelQuad& outer, const DetectionOptions& o,
+                      int close_px, LabelQuad& inner) {
+  std::array<cv::Point, 4> pts{};
+  for (int i = 0; i < 4; ++i) {
+    pts[i] = cv::Point(cvRound(outer.corners_px[i].x), cvRound(outer.corners_px[i].y));
+  }
+  const cv::Rect box = cv::boundingRect(std::vector<cv::Point>(pts.begin(), pts.end())) &
+                       cv::Rect(0, 0, gray.cols, gray.rows);
+  if (box.width < 8 || box.height < 8) return false;
+  cv::Mat mask = cv::Mat::zeros(box.size(), CV_8UC1);
+  for (auto& p : pts) p -= box.tl();
+  cv::fillConvexPoly(mask, pts.data(), 4, cv::Scalar(255));
+  cv::erode(mask, mask, cv::Mat(), cv::Point(-1, -1), 2);
+  const cv::Mat roi = gray(box);
+  std::array<int, 256> hist{};
+  int n = 0;
+  for (int y = 0; y < roi.rows; ++y) {
+    const auto* m = mask.ptr<std::uint8_t>(y);
+    const auto* g = roi.ptr<std::uint8_t>(y);
+    for (int x = 0; x < roi.cols; ++x) {
+      if (m[x]) {
+        ++hist[g[x]];
+        ++n;
+      }
+    }
+  }
+  if (n < 64) return false;
+  // Otsu on the interior histogram only.
+  double total = 0;
+  for (int v = 0; v < 256; ++v) total += v * static_cast<double>(hist[v]);
+  double w0 = 0, sum0 = 0, best_var = -1;
+  int thr = 128;
+  for (int v = 0; v < 256; ++v) {
+    w0 += hist[v];
+    sum0 += v * static_cast<double>(hist[v]);
+    if (w0 == 0 || w0 == n) continue;
+    const double m0 = sum0 / w0, m1 = (total - sum0) / (n - w0);
+    const double var = w0 * (n - w0) * (m0 - m1) * (m0 - m1);
+    if (var > best_var) {
+      best_var = var;
+      thr = v;
+    }
+  }
+  cv::Mat bright;
+  cv::threshold(roi, bright, thr, 255, cv::THRESH_BINARY);
+  bright &= mask;
+  const cv::Mat k =
+      cv::getStructuringElement(cv::MORPH_RECT, cv::Size(2 * close_px + 1, 2 * close_px + 1));
+  cv::morphologyEx(bright, bright, cv::MORPH_CLOSE, k);
+  std::vector<std::vector<cv::Point>> contours;
+  cv::findContours(bright, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_SIMPLE, box.tl());
+  size_t best = 0;
+  double best_area = 0;
+  for (size_t i = 0; i < contours.size(); ++i) {
+    const double a = cv::contourArea(contours[i]);
+    if (a > best_area) {
+      best_area = a;
+      best = i;
+    }
+  }
+  if (best_area < o.mser_min_area || best_area > 0.8 * outer.area_px) return false;
+  std::vector<cv::Point> hull, poly;
+  cv::convexHull(contours[best], hull);
+  const double hull_area = cv::contourArea(hull);
+  if (hull_area <= 0 || best_area / hull_area < o.min_solidity) return false;
+  cv::approxPolyDP(hull, poly, std::max(1.0, o.rdp_epsilon * cv::arcLength(hull, true)), true);
+  if (poly.size() < 4 || poly.size() > 5 || !cv::isContourConvex(poly)) return false;
+  LabelQuad q;
+  if (!quad_from_polygon(poly, o, q)) return false;
+  normalise_order(q);
+  q.area_px = polygon_area(q.corners_px);
+  if (q.area_px > 0.8 * outer.area_px) return false;
+  for (int i = 0; i < 4; ++i) {
+    if (side(q.corners_px[i], q.corners_px[(i + 1) % 4]) < o.min_side_px) return false;
+  }
+  cv::Mat scratch;
+  const double in_level = paper_level(gray, q.corners_px, nullptr, 0.8, scratch);
+  const double around = paper_level(gray, outer.corners_px, &q.corners_px, 0.8, scratch);
+  if (in_level < around + 0.5 * o.min_contrast) return false;
+  q.centroid_px = cv::Point2d(0, 0);
+  for (const auto& p : q.corners_px) q.centroid_px += 0.25 * p;
+  q.mean_grey = in_level;
+  q.contrast = in_level - around;
+  inner = q;
+  return true;
+}
+
+}  // namespace
+
+bool intersect_lines(const cv::Point2d& a0, const cv::Point2d& a1, const cv::Point2d& b0,
+                     const cv::Point2d& b1, cv::Point2d& out) {
+  const cv::Point2d r = a1 - a0, s = b1 - b0;
+  const double den = r.x * s.y - r.y * s.x;
+  if (std::abs(den) < 1e-9 * (r.dot(r) + s.dot(s))) return false;
+  const cv::Point2d w = b0 - a0;
+  const double t = (w.x * s.y - w.y * s.x) / den;
+  out = a0 + r * t;
+  return true;
+}
+
+bool quad_inside(const std::array<cv::Point2d, 4>& corners_px, cv::Size size, double margin_px) {
+  for (const auto& p : corners_px) {
+    if (p.x < margin_px || p.y < margin_px || p.x > size.width - 1 - margin_px ||
+        p.y > size.height - 1 - margin_px) {
+      return false;
+    }
+  }
+  return true;
+}
+
+LabelDetector::LabelDetector(const DetectionOptions& options) : options_(options) {
+  close_kernel_ = cv::getStructuringElement(cv::MORPH_RECT,
+                                            cv::Size(2 * kCloseRadius + 1, 2 * kCloseRadius + 1));
+  const double s2 = options.detect_scale * options.detect_scale;
+  mser_ = cv::MSER::create(options.mser_delta,
+                           std::max(8, static_cast<int>(options.mser_min_area * s2)),
+                           std::max(16, static_cast<int>(options.mser_max_area * s2)));
+}
+
+LabelDetections LabelDetector::detect(const cv::Mat& gray) {
+  const auto t0 = std::chrono::steady_clock::now();
+  LabelDetections out;
+  const double s = options_.detect_scale;
+  const cv::Mat* img = &gray;
+  if (s < 0.999) {
+    cv::resize(gray, small_, cv::Size(), s, s, cv::INTER_AREA);
+    img = &small_;
+  }
+  std::vector<std::vector<cv::Point>> regions;
+  std::vector<cv::Rect> boxes;
+  mser_->detectRegions(*img, regions, boxes);
+
+  const double margin = options_.border_margin_px * s;
+  const double min_side = options_.min_side_px * s;
+  std::vector<LabelQuad> cands;
+  std::vector<cv::Rect> seen;
+  std::vector<std::vector<cv::Point>> contours;
+  std::vector<cv::Point> poly, hull;
+  for (size_t r = 0; r < regions.size(); ++r) {
+    const cv::Rect& b = boxes[r];
+    if (b.width < min_side || b.height < min_side) continue;
+    ++out.regions;
+    // Nested MSER levels of one label give nearly the same box: process one of them.
+    bool dup = false;
+    for (const auto& o : seen) {
+      if (std::abs(o.x - b.x) <= 1 && std::abs(o.y - b.y) <= 1 &&
+          std::abs(o.br().x - b.br().x) <= 1 && std::abs(o.br().y - b.br().y) <= 1) {
+        dup = true;
+        break;
+      }
+    }
+    if (dup) continue;
+    seen.push_back(b);
+    if (b.x <= margin || b.y <= margin || b.br().x >= img->cols - margin ||
+        b.br().y >= img->rows - margin) {
+      ++out.rejected_border;
+      continue;
+    }
+    // Padding keeps the closing below from touching the ROI border.
+    const int pad = kCloseRadius + 1;
+    const cv::Rect roi(b.x - pad, b.y - pad, b.width + 2 * pad, b.height + 2 * pad);
+    roi_mask_.create(roi.size(), CV_8UC1);
+    roi_mask_.setTo(0);
+    for (const auto& p : regions[r]) roi_mask_.at<std::uint8_t>(p.y - roi.y, p.x - roi.x) = 255;
+    // Dense printing splits a label's paper into pieces; closing merges them across glyph gaps
+    // so the outer contour is the paper's outline (the paper's binary-mask merge, per region).
+    cv::morphologyEx(roi_mask_, roi_mask_, cv::MORPH_CLOSE, close_kernel_);
+    contours.clear();
+    cv::findContours(roi_mask_, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE, roi.tl());
+    if (contours.empty()) continue;
+    size_t best = 0;
+    double best_area = 0;
+    for (size_t i = 0; i < contours.size(); ++i) {
+      const double a = cv::contourArea(contours[i]);
+      if (a > best_area) {
+        best_area = a;
+        best = i;
+      }
+    }
+    // Printing close to the label edge dents the region outline at detection resolution; the
+    // convex hull restores the paper's outline. Real notches (occlusion) show as low solidity
+    // here and, when subtler, fail the edge fit and the stereo corner check later.
+    cv::convexHull(contours[best], hull);
+    const double hull_area = cv::contourArea(hull);
+    if (hull_area <= 0 || best_area / hull_area < options_.min_solidity) {
+      ++out.rejected_shape;
+      continue;
+    }
+    const double perimeter = cv::arcLength(hull, true);
+    cv::approxPolyDP(hull, poly, std::max(1.0, options_.rdp_epsilon * perimeter), true);
+    if (poly.size() < 4 || poly.size() > 5 || !cv::isContourConvex(poly)) {
+      ++out.rejected_shape;
+      continue;
+    }
+    LabelQuad q;
+    if (!quad_from_polygon(poly, options_, q)) {
+      ++out.rejected_shape;
+      continue;
+    }
+    normalise_order(q);
+    std::array<double, 4> len{};
+    for (int i = 0; i < 4; ++i) len[i] = side(q.corners_px[i], q.corners_px[(i + 1) % 4]);
+    const double a = 0.5 * (len[0] + len[2]), c = 0.5 * (len[1] + len[3]);
+    if (std::min(a, c) < min_side || std::max(a, c) / std::min(a, c) > options_.max_aspect_ratio) {
+      ++out.rejected_shape;
+      continue;
+    }
+    if (!quad_inside(q.corners_px, img->size(), margin)) {
+      ++out.rejected_border;
+      continue;
+    }
+    q.area_px = polygon_area(q.corners_px);
+    cands.push_back(q);
+  }
+  out.polygons = static_cast<int>(cands.size());
+
+  // Contrast: a label is bright paper on darker cardboard.
+  cv::Mat scratch;
+  std::vector<char> keep(cands.size(), 1);
+  for (size_t i = 0; i < cands.size(); ++i) {
+    quad_contrast(*img, cands[i], 3.0, scratch);
+    if (cands[i].contrast < options_.min_contrast) {
+      keep[i] = 0;
+      ++out.rejected_contrast;
+    }
+    cands[i].centroid_px = cv::Point2d(0, 0);
+    for (const auto& p : cands[i].corners_px) cands[i].centroid_px += p * 0.25;
+  }
+  // Nesting: the same label at several MSER levels (similar area) → keep the largest; a quad
+  // inside a clearly larger one is either the label on its box (brighter than the box → drop the
+  // box) or printing inside a label (not brighter → drop the printing).
+  std::vector<size_t> order(cands.size());
+  std::iota(order.begin(), order.end(), 0);
+  std::sort(order.begin(), order.end(),
+            [&](size_t x, size_t y) { return cands[x].area_px > cands[y].area_px; });
+  for (size_t oi = 0; oi < order.size(); ++oi) {
+    const size_t i = order[oi];
+    if (!keep[i]) continue;
+    for (size_t oj = oi + 1; oj < order.size(); ++oj) {
+      const size_t j = order[oj];
+      if (!keep[j] || !keep[i]) continue;
+      if (!point_in_quad(cands[i].corners_px, cands[j].centroid_px)) continue;
+      ++out.merged;
+      if (paper_level(*img, cands[j].corners_px, nullptr, 0.8, scratch) >
+          paper_level(*img, cands[i].corners_px, &cands[j].corners_px, 0.8, scratch) +
+              options_.min_contrast * 0.5) {
+        keep[i] = 0;
+      } else {
+        keep[j] = 0;
+      }
+    }
+  }
+  for (size_t i = 0; i < cands.size(); ++i) {
+    if (!keep[i]) continue;
+    LabelQuad q = cands[i];
+    // Pixel centres: full = (small + 0.5) / s - 0.5.
+    for (auto& p : q.corners_px)
+      p = (p + cv::Point2d(0.5, 0.5)) * (1.0 / s) - cv::Point2d(0.5, 0.5);
+    q.centroid_px = (q.centroid_px + cv::Point2d(0.5, 0.5)) * (1.0 / s) - cv::Point2d(0.5, 0.5);
+    q.area_px /= s * s;
+    LabelQuad inner;
+    if (find_inner_label(gray, q, options_, std::max(2, static_cast<int>(kCloseRadius / s)),
+                         inner)) {
+      q = inner;
+      ++out.merged;
+    }
+    out.quads.push_back(q);
+  }
+  out.time_ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  return out;
+}
+
+void refine_corners_subpix(const cv::Mat& gray, LabelQuad& quad, double window_px) {
+  std::vector<cv::Point2f> pts;
+  std::vector<int> idx;
+  double min_side = 1e300;
+  for (int i = 0; i < 4; ++i) {
+    min_side = std::min(min_side, side(quad.corners_px[i], quad.corners_px[(i + 1) % 4]));
+    if (i == quad.cut_index) continue;
+    pts.emplace_back(static_cast<float>(quad.corners_px[i].x),
+                     static_cast<float>(quad.corners_px[i].y));
+    idx.push_back(i);
+  }
+  const int w = std::max(2, std::min(static_cast<int>(window_px), static_cast<int>(min_side / 4)));
+  cv::cornerSubPix(gray, pts, cv::Size(w, w), cv::Size(-1, -1),
+                   cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 30, 0.01));
+  for (size_t k = 0; k < idx.size(); ++k) {
+    const cv::Point2d p(pts[k].x, pts[k].y);
+    // cornerSubPix may wander off a weak corner; keep the pixel estimate then.
+    if (side(p, quad.corners_px[idx[k]]) < w) quad.corners_px[idx[k]] = p;
+  }
+}
+
+}  // namespace labelpose

@@ -1,0 +1,276 @@
+// SPDX-License-Identifier: Apache-2.0
+// Label matching: SIFT on label crops, ratio/rotation/scale/uniqueness and epipolar constraints,
+// label pairing by votes.
+#include "pipeline/label_matcher.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <map>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/imgproc.hpp>
+
+namespace labelpose {
+namespace {
+
+// OpenCV packs the octave into the low byte (signed) of KeyPoint::octave.
+int octave_of(const cv::KeyPoint& k) {
+  int o = k.octave & 255;
+  return o < 128 ? o : o - 256;
+}
+
+double angle_diff_deg(double a, double b) {
+  double d = std::fmod(std::abs(a - b), 360.0);
+  return d > 180 ? 360 - d : d;
+}
+
+cv::Point2d to_px(const cv::Matx33d& M, const cv::Point2d& n) {
+  return {M(0, 0) * n.x + M(0, 1) * n.y + M(0, 2), M(1, 1) * n.y + M(1, 2)};
+}
+
+// Label mask shrunk toward the centroid so keypoints lie on the paper, not on the cardboard.
+void fill_label_mask(cv::Mat& mask, const LabelQuad& q, cv::Point offset, double shrink_px) {
+  std::array<cv::Point, 4> pts{};
+  for (int i = 0; i < 4; ++i) {
+    cv::Point2d d = q.corners_px[i] - q.centroid_px;
+    const double n = std::max(1e-9, std::hypot(d.x, d.y));
+    const cv::Point2d p = q.corners_px[i] - d * (shrink_px / n);
+    pts[i] = cv::Point(cvRound(p.x) - offset.x, cvRound(p.y) - offset.y);
+  }
+  cv::fillConvexPoly(mask, pts.data(), 4, cv::Scalar(255));
+}
+
+cv::Rect label_box(const LabelQuad& q, int margin, cv::Size size) {
+  double x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
+  for (const auto& p : q.corners_px) {
+    x0 = std::min(x0, p.x);
+    y0 = std::min(y0, p.y);
+    x1 = std::max(x1, p.x);
+    y1 = std::max(y1, p.y);
+  }
+  cv::Rect r(cv::Point(static_cast<int>(std::floor(x0)) - margin,
+                       static_cast<int>(std::floor(y0)) - margin),
+             cv::Point(static_cast<int>(std::ceil(x1)) + margin + 1,
+                       static_cast<int>(std::ceil(y1)) + margin + 1));
+  return r & cv::Rect(0, 0, size.width, size.height);
+}
+
+constexpr double kSiftContrast = 0.04;
+constexpr double kMaskShrinkPx = 2.0;
+
+}  // namespace
+
+double epipolar_error_px(const cv::Matx33d& F, const cv::Point2d& l, const cv::Point2d& r) {
+  const cv::Vec3d xl(l.x, l.y, 1), xr(r.x, r.y, 1);
+  const cv::Vec3d Fx = F * xl;
+  const cv::Vec3d Ftx = F.t() * xr;
+  const double num = xr.dot(Fx);
+  const double d1 = num * num / (Fx[0] * Fx[0] + Fx[1] * Fx[1] + 1e-300);
+  const double d2 = num * num / (Ftx[0] * Ftx[0] + Ftx[1] * Ftx[1] + 1e-300);
+  return std::sqrt(d1 + d2);
+}
+
+LabelFeatures extract_label_features(const cv::Mat& gray, const LabelQuad& quad,
+                                     const MatchingOptions& options) {
+  LabelFeatures f;
+  // SIFT discards keypoints within 5 px of the crop border; the margin keeps the label clear.
+  const cv::Rect box = label_box(quad, options.roi_margin_px + 5, gray.size());
+  if (box.width < 16 || box.height < 16) return f;
+  const cv::Mat crop = gray(box);
+  cv::Mat mask = cv::Mat::zeros(box.size(), CV_8UC1);
+  fill_label_mask(mask, quad, box.tl(), kMaskShrinkPx);
+  for (double contrast : {kSiftContrast, kSiftContrast / 3}) {
+    auto sift = cv::SIFT::create(options.max_features_per_label, 3, contrast);
+    f.keypoints.clear();
+    sift->detectAndCompute(crop, mask, f.keypoints, f.descriptors);
+    if (static_cast<int>(f.keypoints.size()) >= options.min_features_per_label) break;
+  }
+  for (auto& k : f.keypoints)
+    k.pt += cv::Point2f(static_cast<float>(box.x), static_cast<float>(box.y));
+  return f;
+}
+
+std::vector<LabelFeatures> extract_features_whole_image(const cv::Mat& gray,
+                                                        const std::vector<LabelQuad>& quads,
+                                                        const MatchingOptions& options) {
+  std::vector<LabelFeatures> out(quads.size());
+  if (quads.empty()) return out;
+  cv::Mat mask = cv::Mat::zeros(gray.size(), CV_8UC1);
+  for (const auto& q : quads) fill_label_mask(mask, q, cv::Point(0, 0), kMaskShrinkPx);
+  const int nfeatures = options.max_features_per_label * static_cast<int>(quads.size());
+  auto sift = cv::SIFT::create(nfeatures, 3, kSiftContrast);
+  std::vector<cv::KeyPoint> kps;
+  cv::Mat desc;
+  sift->detectAndCompute(gray, mask, kps, desc);
+  std::vector<std::vector<int>> rows(quads.size());
+  for (size_t k = 0; k < kps.size(); ++k) {
+    for (size_t i = 0; i < quads.size(); ++i) {
+      std::vector<cv::Point2f> poly;
+      for (const auto& p : quads[i].corners_px)
+        poly.emplace_back(static_cast<float>(p.x), static_cast<float>(p.y));
+      if (cv::pointPolygonTest(poly, kps[k].pt, false) >= 0) {
+        rows[i].push_back(static_cast<int>(k));
+        break;
+      }
+    }
+  }
+  for (size_t i = 0; i < quads.size(); ++i) {
+    out[i].descriptors.create(static_cast<int>(rows[i].size()), desc.cols, CV_32F);
+    for (size_t r = 0; r < rows[i].size(); ++r) {
+      out[i].keypoints.push_back(kps[rows[i][r]]);
+      desc.row(rows[i][r]).copyTo(out[i].descriptors.row(static_cast<int>(r)));
+    }
+  }
+  return out;
+}
+
+void undistort_features(LabelFeatures& f, const cv::Matx33d& M, const cv::Mat& dist) {
+  f.undistorted.clear();
+  if (f.keypoints.empty()) return;
+  std::vector<cv::Point2d> raw, und;
+  raw.reserve(f.keypoints.size());
+  for (const auto& k : f.keypoints) raw.emplace_back(k.pt.x, k.pt.y);
+  cv::undistortPoints(raw, und, M, dist);
+  f.undistorted = std::move(und);
+}
+
+StereoMatches match_labels(const std::vector<LabelQuad>& left_quads,
+                           const std::vector<LabelFeatures>& left_features,
+                           const std::vector<LabelQuad>& right_quads,
+                           const std::vector<LabelFeatures>& right_features,
+                           const StereoCalibration& calib, const MatchingOptions& options,
+                           bool all_candidates, int threads) {
+  const auto t0 = std::chrono::steady_clock::now();
+  StereoMatches out;
+  const cv::Matx33d F = calib.fundamental();
+  const size_t nl = left_quads.size(), nr = right_quads.size();
+
+  // Undistorted centroids for the epipolar band test.
+  auto centroid_und = [](const LabelQuad& q, const cv::Matx33d& M, const cv::Mat& D) {
+    std::vector<cv::Point2d> in{q.centroid_px}, und;
+    cv::undistortPoints(in, und, M, D, cv::noArray(), M);
+    return und[0];
+  };
+  std::vector<cv::Point2d> lc(nl), rc(nr);
+  for (size_t i = 0; i < nl; ++i) lc[i] = centroid_und(left_quads[i], calib.M1, calib.D1);
+  for (size_t j = 0; j < nr; ++j) rc[j] = centroid_und(right_quads[j], calib.M2, calib.D2);
+
+  struct Vote {
+    int right = -1;
+    std::vector<FeatureMatch> matches;
+  };
+  std::vector<std::vector<Vote>> votes(nl);
+  std::vector<int> cand_count(nl, 0), epi_rej(nl, 0);
+
+  auto match_one = [&](size_t i) {
+    const LabelFeatures& lf = left_features[i];
+    if (lf.keypoints.size() < 2) return;
+    // Candidate right labels: centroid within the epipolar band of the left centroid.
+    std::vector<int> cands;
+    for (size_t j = 0; j < nr; ++j) {
+      if (right_features[j].keypoints.empty()) continue;
+      if (!all_candidates) {
+        const cv::Vec3d line = F * cv::Vec3d(lc[i].x, lc[i].y, 1);
+        const double d =
+            std::abs(line.dot(cv::Vec3d(rc[j].x, rc[j].y, 1))) / std::hypot(line[0], line[1]);
+        if (d > options.centroid_band_px) continue;
+      }
+      cands.push_back(static_cast<int>(j));
+    }
+    if (cands.empty()) return;
+    // Stack the candidates' descriptors; remember which label each row came from.
+    int rows = 0;
+    for (int j : cands) rows += right_features[j].descriptors.rows;
+    cv::Mat desc(rows, lf.descriptors.cols, CV_32F);
+    std::vector<std::pair<int, int>> origin(rows);
+    int r = 0;
+    for (int j : cands) {
+      const cv::Mat& d = right_features[j].descriptors;
+      d.copyTo(desc.rowRange(r, r + d.rows));
+      for (int k = 0; k < d.rows; ++k) origin[r + k] = {j, k};
+      r += d.rows;
+    }
+    if (rows < 2) return;
+    cv::BFMatcher bf(cv::NORM_L2);
+    std::vector<std::vector<cv::DMatch>> knn;
+    bf.knnMatch(lf.descriptors, desc, knn, 2);
+    // Uniqueness: a right keypoint claimed by two left keypoints is dropped for both.
+    std::vector<int> claimed(rows, 0);
+    std::vector<int> accepted(knn.size(), -1);
+    for (size_t q = 0; q < knn.size(); ++q) {
+      if (knn[q].size() < 2) continue;
+      const auto& m1 = knn[q][0];
+      const auto& m2 = knn[q][1];
+      if (!(m1.distance < options.ratio * m2.distance)) continue;
+      const auto [j, k] = origin[m1.trainIdx];
+      const cv::KeyPoint& kl = lf.keypoints[q];
+      const cv::KeyPoint& kr = right_features[j].keypoints[k];
+      if (angle_diff_deg(kl.angle, kr.angle) > options.max_rotation_deg) continue;
+      if (std::abs(octave_of(kl) - octave_of(kr)) > options.max_octave_difference) continue;
+      accepted[q] = m1.trainIdx;
+      ++claimed[m1.trainIdx];
+    }
+    std::map<int, std::vector<FeatureMatch>> by_label;
+    for (size_t q = 0; q < knn.size(); ++q) {
+      if (accepted[q] < 0 || claimed[accepted[q]] != 1) continue;
+      ++cand_count[i];
+      const auto [j, k] = origin[accepted[q]];
+      FeatureMatch m;
+      m.left = lf.undistorted[q];
+      m.right = right_features[j].undistorted[k];
+      m.left_px = cv::Point2d(lf.keypoints[q].pt.x, lf.keypoints[q].pt.y);
+      m.right_px =
+          cv::Point2d(right_features[j].keypoints[k].pt.x, right_features[j].keypoints[k].pt.y);
+      m.epipolar_px = epipolar_error_px(F, to_px(calib.M1, m.left), to_px(calib.M2, m.right));
+      if (m.epipolar_px > options.epipolar_threshold_px) {
+        ++epi_rej[i];
+        continue;
+      }
+      by_label[j].push_back(m);
+    }
+    for (auto& [j, ms] : by_label) votes[i].push_back(Vote{j, std::move(ms)});
+  };
+  if (threads > 1 && nl > 1) {
+    cv::parallel_for_(cv::Range(0, static_cast<int>(nl)), [&](const cv::Range& range) {
+      for (int i = range.start; i < range.end; ++i) match_one(static_cast<size_t>(i));
+    });
+  } else {
+    for (size_t i = 0; i < nl; ++i) match_one(i);
+  }
+
+  // One-to-one pairing, strongest vote first.
+  struct Edge {
+    int l, r;
+    size_t n;
+  };
+  std::vector<Edge> edges;
+  for (size_t i = 0; i < nl; ++i) {
+    out.candidate_matches += cand_count[i];
+    out.epipolar_rejected += epi_rej[i];
+    for (const auto& v : votes[i]) {
+      if (static_cast<int>(v.matches.size()) >= options.min_label_matches) {
+        edges.push_back({static_cast<int>(i), v.right, v.matches.size()});
+      }
+    }
+  }
+  std::sort(edges.begin(), edges.end(), [](const Edge& a, const Edge& b) { return a.n > b.n; });
+  std::vector<char> lused(nl, 0), rused(nr, 0);
+  for (const auto& e : edges) {
+    if (lused[e.l] || rused[e.r]) continue;
+    lused[e.l] = rused[e.r] = 1;
+    LabelPair p;
+    p.left = e.l;
+    p.right = e.r;
+    for (auto& v : votes[e.l]) {
+      if (v.right == e.r) p.matches = std::move(v.matches);
+    }
+    out.pairs.push_back(std::move(p));
+  }
+  std::sort(out.pairs.begin(), out.pairs.end(),
+            [](const LabelPair& a, const LabelPair& b) { return a.left < b.left; });
+  out.time_ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  return out;
+}
+
+}  // namespace labelpose

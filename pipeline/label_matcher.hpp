@@ -1,0 +1,75 @@
+// SPDX-License-Identifier: Apache-2.0
+// Stage 2: SIFT features on the label areas, constrained matching, left/right label pairing.
+#pragma once
+
+#include <opencv2/core.hpp>
+#include <vector>
+
+#include "pipeline/label_detector.hpp"
+#include "pipeline/pipeline_options.hpp"
+#include "pipeline/stereo_calibration.hpp"
+
+namespace labelpose {
+
+/// SIFT features of one label in one image. Keypoints in raw full-resolution pixels; `undistorted`
+/// holds the same points in undistorted normalised coordinates (x/z, y/z).
+struct LabelFeatures {
+  std::vector<cv::KeyPoint> keypoints;
+  cv::Mat descriptors;  ///< CV_32F, one row per keypoint
+  std::vector<cv::Point2d> undistorted;
+};
+
+/// Features of one label crop: SIFT on the label's bounding box (+ margin) with the label mask,
+/// never a full-image pyramid. Lowers the contrast threshold once when fewer than
+/// options.min_features_per_label are found.
+LabelFeatures extract_label_features(const cv::Mat& gray, const LabelQuad& quad,
+                                     const MatchingOptions& options);
+
+/// The paper's variant: one SIFT pass over the whole image masked by all labels, keypoints then
+/// grouped into their labels.
+std::vector<LabelFeatures> extract_features_whole_image(const cv::Mat& gray,
+                                                        const std::vector<LabelQuad>& quads,
+                                                        const MatchingOptions& options);
+
+/// Fills LabelFeatures::undistorted for one camera.
+void undistort_features(LabelFeatures& features, const cv::Matx33d& camera_matrix,
+                        const cv::Mat& dist);
+
+/// One feature correspondence between a left and a right label (undistorted normalised coords).
+struct FeatureMatch {
+  cv::Point2d left;
+  cv::Point2d right;
+  cv::Point2d left_px;  ///< raw pixels, for drawing
+  cv::Point2d right_px;
+  double epipolar_px = 0;  ///< sqrt(d(x',Fx)² + d(x,Fᵀx')²), undistorted pixels
+};
+
+/// A left label paired with a right label and the matches that voted for it.
+struct LabelPair {
+  int left = -1;
+  int right = -1;
+  std::vector<FeatureMatch> matches;
+};
+
+struct StereoMatches {
+  std::vector<LabelPair> pairs;
+  int candidate_matches = 0;  ///< after ratio/rotation/scale/uniqueness
+  int epipolar_rejected = 0;
+  double time_ms = 0;
+};
+
+/// Matches every left label against the right labels whose centroids lie in the epipolar band of
+/// its centroid (all right labels when `all_candidates`), then pairs labels one-to-one by votes.
+/// F: the calibration's fundamental matrix (undistorted pixels).
+StereoMatches match_labels(const std::vector<LabelQuad>& left_quads,
+                           const std::vector<LabelFeatures>& left_features,
+                           const std::vector<LabelQuad>& right_quads,
+                           const std::vector<LabelFeatures>& right_features,
+                           const StereoCalibration& calib, const MatchingOptions& options,
+                           bool all_candidates, int threads);
+
+/// Symmetric epipolar distance sqrt(d(x',Fx)² + d(x,Fᵀx')²) for undistorted pixel points.
+double epipolar_error_px(const cv::Matx33d& F, const cv::Point2d& left_px,
+                         const cv::Point2d& right_px);
+
+}  // namespace labelpose

@@ -1,0 +1,392 @@
+// SPDX-License-Identifier: Apache-2.0
+// The pipeline: detection, refinement, matching, reconstruction, pose and ranking for one pair.
+#include "pipeline/pipeline.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <exception>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "pipeline/best_label.hpp"
+#include "pipeline/edge_refiner.hpp"
+#include "pipeline/label_detector.hpp"
+#include "pipeline/label_matcher.hpp"
+#include "pipeline/photometric_refiner.hpp"
+#include "pipeline/reconstruction.hpp"
+
+namespace labelpose {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double ms_since(Clock::time_point t) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t).count();
+}
+
+// Assumed disparity noise of a SIFT keypoint, sets the scale of the robust plane threshold.
+constexpr double kFeatureSigmaPx = 0.3;
+// Assumed disparity noise of a refined label corner.
+constexpr double kCornerSigmaPx = 0.15;
+// Corners of a real label meet at right angles: |cos| of the worst 3D corner angle, at most.
+constexpr double kMaxCornerCos = 0.3;
+
+// A quad after full-resolution refinement, with its corners in normalised coordinates.
+struct RefinedQuad {
+  LabelQuad quad;
+  std::array<cv::Point2d, 4> normalised{};
+  bool ok = false;
+};
+
+template <typename F>
+void parallel(int n, int threads, F&& f) {
+  if (threads > 1 && n > 1) {
+    cv::parallel_for_(cv::Range(0, n), [&](const cv::Range& r) {
+      for (int i = r.start; i < r.end; ++i) f(i);
+    });
+  } else {
+    for (int i = 0; i < n; ++i) f(i);
+  }
+}
+
+Result<cv::Mat> to_gray(const cv::Mat& img, const char* which) {
+  if (img.empty()) return Error{std::string(which) + " image is empty"};
+  if (img.depth() != CV_8U) {
+    return Error{std::string(which) + " image must be 8-bit (CV_8UC1 or CV_8UC3)"};
+  }
+  if (img.channels() == 1) return img;
+  cv::Mat g;
+  if (img.channels() == 3) {
+    cv::cvtColor(img, g, cv::COLOR_BGR2GRAY);
+  } else if (img.channels() == 4) {
+    cv::cvtColor(img, g, cv::COLOR_BGRA2GRAY);
+  } else {
+    return Error{std::string(which) + " image has " + std::to_string(img.channels()) +
+                 " channels (expected 1 or 3)"};
+  }
+  return g;
+}
+
+}  // namespace
+
+struct Pipeline::Impl {
+  StereoCalibration calib;
+  PipelineOptions options;
+  LabelDetector left_detector;
+  LabelDetector right_detector;
+  EdgeRefinerOptions edge_options;
+  PhotometricRefinerOptions photo_options;
+
+  Impl(const StereoCalibration& c, const PipelineOptions& o)
+      : calib(c), options(o), left_detector(o.detection), right_detector(o.detection) {}
+
+  PipelineResult run(const cv::Mat& left_in, const cv::Mat& right_in);
+  std::vector<RefinedQuad> refine(const cv::Mat& gray, const LabelDetections& det, bool left);
+  bool reconstruct(const cv::Mat& lg, const cv::Mat& rg, const RefinedQuad& lq,
+                   const RefinedQuad& rq, const LabelPair& pair, LabelPose& pose,
+                   double& refine_ms) const;
+};
+
+std::vector<RefinedQuad> Pipeline::Impl::refine(const cv::Mat& gray, const LabelDetections& det,
+                                                bool left) {
+  const cv::Matx33d& M = left ? calib.M1 : calib.M2;
+  const cv::Mat& D = left ? calib.D1 : calib.D2;
+  std::vector<RefinedQuad> out(det.quads.size());
+  const bool fast = options.method == PipelineMethod::fast;
+  parallel(static_cast<int>(out.size()), options.threads, [&](int i) {
+    RefinedQuad& r = out[i];
+    r.quad = det.quads[i];
+    bool have_normalised = false;
+    if (fast && options.refine.edges) {
+      const QuadRefinement q = refine_quad_edges(gray, r.quad.corners_px, M, D, edge_options);
+      if (q.ok) {
+        r.quad.corners_px = q.corners_px;
+        r.normalised = q.corners_normalised;
+        have_normalised = true;
+      } else {
+        refine_corners_subpix(gray, r.quad, options.detection.corner_window_px);
+      }
+    } else {
+      refine_corners_subpix(gray, r.quad, options.detection.corner_window_px);
+    }
+    if (!have_normalised) {
+      std::vector<cv::Point2d> raw(r.quad.corners_px.begin(), r.quad.corners_px.end()), und;
+      cv::undistortPoints(raw, und, M, D);
+      for (int k = 0; k < 4; ++k) r.normalised[k] = und[k];
+    }
+    r.quad.centroid_px = cv::Point2d(0, 0);
+    for (const auto& p : r.quad.corners_px) r.quad.centroid_px += 0.25 * p;
+    r.ok = quad_inside(r.quad.corners_px, gray.size(), options.detection.border_margin_px);
+  });
+  return out;
+}
+
+bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const RefinedQuad& lq,
+                                 const RefinedQuad& rq, const LabelPair& pair, LabelPose& pose,
+                                 double& refine_ms) const {
+  const auto& o = options;
+  const bool fast = o.method == PipelineMethod::fast;
+  std::vector<cv::Vec3d> pts;
+  pts.reserve(pair.matches.size());
+  std::vector<cv::Point2d> disp;
+  for (const auto& m : pair.matches) {
+    cv::Vec3d X;
+    if (triangulate_midpoint(calib, m.left, m.right, X)) {
+      pts.push_back(X);
+      disp.push_back(m.right_px - m.left_px);
+    }
+  }
+  if (static_cast<int>(pts.size()) < o.reconstruction.min_plane_points) return false;
+  std::vector<double> zs;
+  for (const auto& p : pts) zs.push_back(p[2]);
+  std::nth_element(zs.begin(), zs.begin() + zs.size() / 2, zs.end());
+  const double z_med = zs[zs.size() / 2];
+  const double thr = std::max(
+      0.5, o.reconstruction.plane_inlier_sigma * depth_sigma_mm(calib, z_med, kFeatureSigmaPx));
+  const PlaneFit feature_fit = fit_plane_robust(pts, thr, o.reconstruction.ransac_iterations);
+  if (!feature_fit.ok || feature_fit.inliers < o.reconstruction.min_plane_points) return false;
+  Plane plane = feature_fit.plane;
+  std::vector<cv::Vec3d> inliers;
+  for (const auto& p : pts) {
+    if (std::abs(plane.distance(p)) < thr) inliers.push_back(p);
+  }
+
+  // Corner correspondence: the cyclic shift that best explains the features' median offset.
+  std::vector<double> dx, dy;
+  for (const auto& d : disp) {
+    dx.push_back(d.x);
+    dy.push_back(d.y);
+  }
+  std::nth_element(dx.begin(), dx.begin() + dx.size() / 2, dx.end());
+  std::nth_element(dy.begin(), dy.begin() + dy.size() / 2, dy.end());
+  const cv::Point2d offset(dx[dx.size() / 2], dy[dy.size() / 2]);
+  int shift = 0;
+  double best = 1e300;
+  for (int s = 0; s < 4; ++s) {
+    double cost = 0;
+    for (int k = 0; k < 4; ++k) {
+      const cv::Point2d e = lq.quad.corners_px[k] + offset - rq.quad.corners_px[(k + s) % 4];
+      cost += e.dot(e);
+    }
+    if (cost < best) {
+      best = cost;
+      shift = s;
+    }
+  }
+  std::array<cv::Point2d, 4> right_px{}, right_norm{};
+  for (int k = 0; k < 4; ++k) {
+    right_px[k] = rq.quad.corners_px[(k + shift) % 4];
+    right_norm[k] = rq.normalised[(k + shift) % 4];
+  }
+
+  if (fast) {
+    // A label cut by an occluding box has a corner on the occluder's outline, which lies at
+    // another depth: that corner pair breaks the epipolar constraint, the four triangulated
+    // corners stop being a planar rectangle, or they leave the feature plane.
+    const cv::Matx33d F = calib.fundamental();
+    std::array<cv::Vec3d, 4> Xc{};
+    for (int k = 0; k < 4; ++k) {
+      const cv::Point2d l_px(calib.M1(0, 0) * lq.normalised[k].x +
+                                 calib.M1(0, 1) * lq.normalised[k].y + calib.M1(0, 2),
+                             calib.M1(1, 1) * lq.normalised[k].y + calib.M1(1, 2));
+      const cv::Point2d r_px(
+          calib.M2(0, 0) * right_norm[k].x + calib.M2(0, 1) * right_norm[k].y + calib.M2(0, 2),
+          calib.M2(1, 1) * right_norm[k].y + calib.M2(1, 2));
+      const double epi = epipolar_error_px(F, l_px, r_px);
+      if (epi > o.reconstruction.max_corner_transfer_px) return false;
+      if (!triangulate_midpoint(calib, lq.normalised[k], right_norm[k], Xc[k])) return false;
+    }
+    const std::vector<cv::Vec3d> cv_corners(Xc.begin(), Xc.end());
+    const PlaneFit corner_fit = fit_plane_lsq(cv_corners, {});
+    const double corner_sigma = depth_sigma_mm(calib, z_med, kCornerSigmaPx);
+    cv::Vec3d cc(0, 0, 0);
+    for (const auto& X : Xc) cc += 0.25 * X;
+    double max_cos = 0;
+    for (int k = 0; k < 4; ++k) {
+      const cv::Vec3d e1 = Xc[(k + 1) % 4] - Xc[k], e0 = Xc[(k + 3) % 4] - Xc[k];
+      max_cos = std::max(max_cos, std::abs(e1.dot(e0)) / (cv::norm(e1) * cv::norm(e0) + 1e-12));
+    }
+    if (!corner_fit.ok || corner_fit.rms_mm > o.reconstruction.plane_inlier_sigma * corner_sigma) {
+      return false;
+    }
+    if (max_cos > kMaxCornerCos) return false;
+    if (std::abs(plane.distance(cc)) > thr) return false;
+    if (o.reconstruction.corner_weight > 0) {
+      std::vector<cv::Vec3d> all = inliers;
+      std::vector<double> w(all.size(), 1.0);
+      for (const auto& X : Xc) {
+        all.push_back(X);
+        w.push_back(o.reconstruction.corner_weight);
+      }
+      const PlaneFit combined = fit_plane_lsq(all, w);
+      if (combined.ok) plane = combined.plane;
+    }
+    if (o.refine.photometric) {
+      const auto t = Clock::now();
+      PlaneInLeft initial{plane.normal, plane.offset_mm};
+      const PlaneRefinement pr =
+          refine_plane_photometric(lg, rg, calib, lq.quad.corners_px, initial, photo_options);
+      if (pr.ok) {
+        plane.normal = pr.plane.normal;
+        plane.offset_mm = pr.plane.distance_mm;
+      }
+      refine_ms += ms_since(t);
+    }
+  }
+
+  std::array<int, 4> order{};
+  if (!pose_from_plane(plane, lq.normalised, pose, order)) return false;
+  for (int k = 0; k < 4; ++k) {
+    pose.corners_left_px[k] = lq.quad.corners_px[order[k]];
+    pose.corners_right_px[k] = right_px[order[k]];
+  }
+  pose.matches = static_cast<int>(pair.matches.size());
+  double ss = 0;
+  for (const auto& p : inliers) ss += plane.distance(p) * plane.distance(p);
+  pose.plane_rms_mm = inliers.empty() ? 0 : std::sqrt(ss / static_cast<double>(inliers.size()));
+  pose.cut_corner = lq.quad.cut_corner || rq.quad.cut_corner;
+  return true;
+}
+
+PipelineResult Pipeline::Impl::run(const cv::Mat& left_in, const cv::Mat& right_in) {
+  const auto t_total = Clock::now();
+  PipelineResult res;
+  auto lg_r = to_gray(left_in, "left");
+  if (!lg_r) {
+    res.message = lg_r.error();
+    return res;
+  }
+  auto rg_r = to_gray(right_in, "right");
+  if (!rg_r) {
+    res.message = rg_r.error();
+    return res;
+  }
+  const cv::Mat& lg = *lg_r;
+  const cv::Mat& rg = *rg_r;
+  if (lg.size() != rg.size()) {
+    res.message = "left image is " + std::to_string(lg.cols) + "x" + std::to_string(lg.rows) +
+                  " but right image is " + std::to_string(rg.cols) + "x" + std::to_string(rg.rows);
+    return res;
+  }
+  if (auto st = check_image_size(calib, lg.cols, lg.rows); !st) {
+    res.message = st.error();
+    return res;
+  }
+  const bool fast = options.method == PipelineMethod::fast;
+
+  // Stage 1: detection (both images in parallel) and full-resolution corner refinement.
+  auto t = Clock::now();
+  LabelDetections ld, rd;
+  parallel(2, options.threads, [&](int i) {
+    if (i == 0) {
+      ld = left_detector.detect(lg);
+    } else {
+      rd = right_detector.detect(rg);
+    }
+  });
+  res.timing.detect_ms = ms_since(t);
+  t = Clock::now();
+  std::vector<RefinedQuad> lq_all = refine(lg, ld, true);
+  std::vector<RefinedQuad> rq_all = refine(rg, rd, false);
+  std::vector<RefinedQuad> lq, rq;
+  for (auto& q : lq_all) {
+    if (q.ok) lq.push_back(std::move(q));
+  }
+  for (auto& q : rq_all) {
+    if (q.ok) rq.push_back(std::move(q));
+  }
+  res.timing.refine_ms = ms_since(t);
+  res.left_candidates = static_cast<int>(lq.size());
+  res.right_candidates = static_cast<int>(rq.size());
+
+  // Stage 2: features on the label areas and matching.
+  t = Clock::now();
+  std::vector<LabelQuad> lquads, rquads;
+  for (const auto& q : lq) lquads.push_back(q.quad);
+  for (const auto& q : rq) rquads.push_back(q.quad);
+  std::vector<LabelFeatures> lf, rf;
+  if (fast) {
+    lf.resize(lquads.size());
+    rf.resize(rquads.size());
+    const int nl = static_cast<int>(lquads.size());
+    parallel(nl + static_cast<int>(rquads.size()), options.threads, [&](int i) {
+      if (i < nl) {
+        lf[i] = extract_label_features(lg, lquads[i], options.matching);
+        undistort_features(lf[i], calib.M1, calib.D1);
+      } else {
+        rf[i - nl] = extract_label_features(rg, rquads[i - nl], options.matching);
+        undistort_features(rf[i - nl], calib.M2, calib.D2);
+      }
+    });
+  } else {
+    parallel(2, options.threads, [&](int i) {
+      if (i == 0) {
+        lf = extract_features_whole_image(lg, lquads, options.matching);
+      } else {
+        rf = extract_features_whole_image(rg, rquads, options.matching);
+      }
+    });
+    for (auto& f : lf) undistort_features(f, calib.M1, calib.D1);
+    for (auto& f : rf) undistort_features(f, calib.M2, calib.D2);
+  }
+  const StereoMatches sm =
+      match_labels(lquads, lf, rquads, rf, calib, options.matching, !fast, options.threads);
+  res.timing.match_ms = ms_since(t);
+
+  // Stages 3 and 4: plane and pose per label pair.
+  t = Clock::now();
+  const int np = static_cast<int>(sm.pairs.size());
+  std::vector<LabelPose> poses(np);
+  std::vector<char> ok(np, 0);
+  std::vector<double> refine_ms(np, 0.0);
+  parallel(np, options.threads, [&](int i) {
+    const LabelPair& p = sm.pairs[i];
+    ok[i] = reconstruct(lg, rg, lq[p.left], rq[p.right], p, poses[i], refine_ms[i]) ? 1 : 0;
+  });
+  double photo_ms = 0;
+  for (int i = 0; i < np; ++i) {
+    photo_ms += refine_ms[i];
+    if (ok[i]) res.labels.push_back(poses[i]);
+  }
+  res.timing.reconstruct_ms = ms_since(t);
+  // Photometric work ran inside reconstruction (in parallel); report it under refine as the
+  // summed per-label time divided over the workers, and keep reconstruct as wall time.
+  res.timing.refine_ms += photo_ms / std::max(1, std::min(options.threads, np));
+
+  // Stage 5: best label first.
+  rank_labels(res.labels, options.best_label, options.up_axis);
+  res.best = res.labels.empty() ? -1 : 0;
+  res.ok = true;
+  res.message = "ok: " + std::to_string(res.labels.size()) + " labels (" +
+                std::to_string(lq.size()) + " left, " + std::to_string(rq.size()) +
+                " right candidates, " + std::to_string(sm.pairs.size()) + " pairs)";
+  res.timing.total_ms = ms_since(t_total);
+  return res;
+}
+
+Result<Pipeline> Pipeline::create(const StereoCalibration& calib, const PipelineOptions& options) {
+  if (auto st = validate(calib); !st) return Error{"calibration: " + st.error()};
+  if (auto st = options.validate(); !st) return Error{st.error()};
+  return Pipeline(std::make_unique<Impl>(calib, options));
+}
+
+Pipeline::Pipeline(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+Pipeline::Pipeline(Pipeline&&) noexcept = default;
+Pipeline& Pipeline::operator=(Pipeline&&) noexcept = default;
+Pipeline::~Pipeline() = default;
+
+PipelineResult Pipeline::run(const cv::Mat& left, const cv::Mat& right) {
+  try {
+    return impl_->run(left, right);
+  } catch (const std::exception& e) {
+    // OpenCV reports bad input by exception; run() promises none.
+    PipelineResult r;
+    r.message = std::string("pipeline failed: ") + e.what();
+    return r;
+  }
+}
+
+const StereoCalibration& Pipeline::calibration() const { return impl_->calib; }
+const PipelineOptions& Pipeline::options() const { return impl_->options; }
+
+}  // namespace labelpose
