@@ -216,8 +216,9 @@ void PlcServerImpl::accept_clients() {
                                     : ClientAccess::kRefused;
     if (access == ClientAccess::kRefused ||
         connections_.size() >= static_cast<std::size_t>(options_.max_clients)) {
-      ::close(fd);
+      // Counted before the close so whoever sees the close also sees the count.
       ++rejected_;
+      ::close(fd);
       continue;
     }
     // Replies are small and latency matters more than packet count.
@@ -283,9 +284,9 @@ void PlcServerImpl::run() {
     if (options_.idle_timeout_s > 0) {
       for (auto it = connections_.begin(); it != connections_.end();) {
         if (now - it->last_rx >= idle_timeout) {
+          ++idle_timeouts_;
           ::close(it->fd);
           it = connections_.erase(it);
-          ++idle_timeouts_;
         } else {
           deadline = std::min(deadline, it->last_rx + idle_timeout);
           ++it;

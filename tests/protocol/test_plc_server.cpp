@@ -296,9 +296,15 @@ TEST_CASE("server: a malformed frame closes only that connection", "[protocol][n
   }
   CHECK(server.counters().malformed_frames == 2);
   CHECK_FALSE(truncated.closed_by_peer(0));
-  // ...and it is closed by the idle timeout in the end.
-  CHECK(truncated.closed_by_peer(8000));
-  CHECK(server.counters().idle_timeouts >= 1);
+  // ...and it is closed by the idle timeout in the end, while the PLC, which keeps talking,
+  // stays connected.
+  bool truncated_closed = false;
+  for (int i = 0; i < 40 && !truncated_closed; ++i) {
+    REQUIRE(plc.read(102, 1).size() == 1);
+    truncated_closed = truncated.closed_by_peer(200);
+  }
+  CHECK(truncated_closed);
+  CHECK(server.counters().idle_timeouts == 1);
   CHECK(plc.read(102, 1).size() == 1);
 }
 
