@@ -83,6 +83,8 @@ RequestVerdict PlcProtocol::handle_request(std::span<const std::uint8_t> adu, Cl
 
   // Each function's PDU has a fixed shape; a frame that disagrees with it is garbage, and
   // libmodbus would read past it, so it never reaches modbus_reply.
+  // Function codes with bit 7 set mark exception replies; no client sends them as requests.
+  if (function & 0x80) return close_connection();
   switch (function) {
     case kFcReadHoldingRegisters:
     case kFcWriteSingleRegister:
