@@ -40,16 +40,16 @@ TempDir::~TempDir() {
 
 std::vector<testing::LabelSpec> three_labels() {
   return {
-      {{-220, -80, 1400}, {0.10, 0.05, -1}, 15, 110, 70, -1},
-      {{30, 60, 1500}, {-0.05, 0.12, -1}, -30, 130, 80, -1},
-      {{260, -40, 1450}, {0.0, -0.08, -1}, 60, 95, 65, -1},
+      {{-170, -70, 780}, {0.08, 0.04, -1}, 10, 140, 90, -1},
+      {{10, 80, 820}, {-0.04, 0.08, -1}, -25, 150, 100, -1},
+      {{180, -50, 800}, {0.0, -0.06, -1}, 40, 130, 85, -1},
   };
 }
 
 std::vector<testing::TruthLabel> write_scene(const std::string& dir,
                                              const std::vector<testing::LabelSpec>& specs,
                                              int pairs) {
-  const testing::RigGeometry rig = testing::RigGeometry::paper();
+  const testing::RigGeometry rig = testing::RigGeometry::close();
   testing::SceneOptions options;
   std::vector<testing::TruthLabel> truth;
   for (int i = 0; i < pairs; ++i) {

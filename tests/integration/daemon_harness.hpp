@@ -37,7 +37,7 @@ class TempDir {
 std::vector<testing::TruthLabel> write_scene(const std::string& dir,
                                              const std::vector<testing::LabelSpec>& specs,
                                              int pairs = 1);
-/// Three well separated, fully visible labels at 1.3–1.6 m.
+/// Three well separated, fully visible labels at 0.8–0.9 m (RigGeometry::close()).
 std::vector<testing::LabelSpec> three_labels();
 
 /// A config for the files driver on dir/scenes, Modbus on 127.0.0.1 with an ephemeral port,

@@ -49,6 +49,23 @@ std::vector<nlohmann::json> journal_lines(const std::string& path) {
   return lines;
 }
 
+// Polls `done` for up to 10 s: for what the worker writes after publishing (journal, images).
+template <typename F>
+bool wait_for(F done) {
+  for (int i = 0; i < 200; ++i) {
+    if (done()) return true;
+    std::this_thread::sleep_for(milliseconds(50));
+  }
+  return false;
+}
+
+std::ptrdiff_t count_files(const std::string& dir) {
+  std::error_code ec;
+  if (!std::filesystem::is_directory(dir, ec)) return 0;
+  return std::distance(std::filesystem::directory_iterator(dir),
+                       std::filesystem::directory_iterator{});
+}
+
 }  // namespace
 
 TEST_CASE("LOCATE publishes the truth's pose, SELECT pages, a bad index is refused, journal",
@@ -87,15 +104,16 @@ TEST_CASE("LOCATE publishes the truth's pose, SELECT pages, a bad index is refus
   REQUIRE(bad);
   CHECK(bad->status == code(PlcStatus::kBadIndex));
 
-  // The journal has the LOCATE, flushed as soon as it was done (the daemon still runs).
+  // The journal has the LOCATE, flushed as soon as it was done (the daemon still runs). It is
+  // written right after done_id, so give the worker a moment.
+  REQUIRE(wait_for([&] { return journal_lines(dir.file("journal.jsonl")).size() == 1; }));
   const auto lines = journal_lines(dir.file("journal.jsonl"));
   REQUIRE(lines.size() == 1);
   CHECK(lines[0]["request_id"] == 7);
   CHECK(lines[0]["status"] == "OK");
   CHECK(lines[0]["labels"].size() == truth.size());
   // Diagnostics: the annotated image of the request.
-  CHECK(std::distance(std::filesystem::directory_iterator(dir.file("diag")),
-                      std::filesystem::directory_iterator{}) == 1);
+  CHECK(wait_for([&] { return count_files(dir.file("diag")) == 1; }));
 
   daemon.send_signal(SIGTERM);
   CHECK(daemon.wait_exit(seconds(5)) == 0);
@@ -253,8 +271,8 @@ TEST_CASE("SIGHUP: a bad file is rejected and the running config stays; a good o
   const auto locate5 = plc.run(kLocate, 0, 6);
   REQUIRE(locate5);
   CHECK(locate5->status == code(PlcStatus::kOk));
+  REQUIRE(wait_for([&] { return journal_lines(dir.file("journal.jsonl")).size() == 2; }));
   const auto lines = journal_lines(dir.file("journal.jsonl"));
-  REQUIRE(lines.size() == 2);
   CHECK(lines[1]["recipe"] == 5);
 }
 
@@ -299,8 +317,9 @@ TEST_CASE("camera loss: CAMERA_ERROR while the files driver fails, OK again when
   const auto back = plc.run(kLocate, 0, 4);
   REQUIRE(back);
   CHECK(back->status == code(PlcStatus::kOk));
-  const auto lines = journal_lines(dir.file("journal.jsonl"));
-  REQUIRE(lines.size() == 3);  // 1 OK, 2 CAMERA_ERROR (3 was refused by the server), 4 OK
+  REQUIRE(wait_for([&] { return journal_lines(dir.file("journal.jsonl")).size() == 3; }));
+  const auto lines = journal_lines(
+      dir.file("journal.jsonl"));  // 1 OK, 2 CAMERA_ERROR (3 was refused by the server), 4 OK
   CHECK(lines[1]["status"] == "CAMERA_ERROR");
 }
 
