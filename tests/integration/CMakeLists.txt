@@ -10,10 +10,11 @@ target_compile_definitions(labelpose_tests_integration PRIVATE
   LABELPOSED_PATH="$<TARGET_FILE:labelposed>")
 labelpose_set_options(labelpose_tests_integration)
 add_dependencies(labelpose_tests_integration labelposed)
-# `threads`: CI runs these under ASan and TSan (the daemon is built with the same sanitizer).
+# Label `threads` (one label only: catch_discover_tests splits a list): CI runs these under ASan
+# and TSan, with the daemon built with the same sanitizer.
 catch_discover_tests(labelpose_tests_integration TEST_PREFIX "integration: "
                      WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
-                     PROPERTIES LABELS "integration;threads" TIMEOUT 600)
+                     PROPERTIES LABELS threads TIMEOUT 600)
 
 set(unit ${PROJECT_SOURCE_DIR}/systemd/labelposed.service)
 set(check ${CMAKE_CURRENT_SOURCE_DIR}/check_systemd_unit.sh)
