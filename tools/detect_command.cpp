@@ -1,14 +1,192 @@
 // SPDX-License-Identifier: Apache-2.0
-// `labelpose detect`: placeholder until its issue lands.
-#include <cstdio>
+// `labelpose detect`: run the pose pipeline on one stereo pair from files.
 
+// g++ 12 reports a false dangling-pointer in yaml-cpp 0.7's Node::Type() once the config
+// module's read_fields<PipelineOptions> is inlined here (a known GCC 12 false positive).
+#pragma GCC diagnostic ignored "-Wdangling-pointer"
+#include <yaml-cpp/yaml.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <opencv2/imgcodecs.hpp>
+#include <string>
+
+#include "config/option_mappings.hpp"
+#include "config/yaml_mapping.hpp"
+#include "pipeline/annotate.hpp"
+#include "pipeline/pipeline.hpp"
+#include "pipeline/result_json.hpp"
+#include "pipeline/stereo_calibration.hpp"
 #include "tools/commands.hpp"
 
 namespace labelpose::tools {
+namespace {
 
-int detect_command(const Args& /*args*/) {
-  std::fprintf(stderr, "labelpose detect: not implemented yet\n");
+constexpr const char* kUsage =
+    "usage: labelpose detect --calib CALIB.yaml --left L.png --right R.png [--config "
+    "pipeline.yaml]\n"
+    "                        [--method fast|paper] [--json OUT.json|-] [--annotate OUT.png]\n"
+    "  --config: a YAML file with a `pipeline:` section (same keys as labelposed's config).\n"
+    "  --json -: the JSON result on stdout instead of the one-line-per-label summary.\n"
+    "  Exit: 0 ran (also with zero labels), 2 bad input.\n";
+
+int fail(const std::string& message) {
+  std::fprintf(stderr, "labelpose detect: %s\n", message.c_str());
   return 2;
+}
+
+// Reads the `pipeline:` section (or a file that is only that section's content) through the
+// config module's field tables, so the keys and messages are the daemon's.
+Result<PipelineOptions> load_pipeline_options(const std::string& path, PipelineOptions base) {
+  if (!std::filesystem::is_regular_file(path)) return Error{path + ": no such file"};
+  try {
+    const YAML::Node root = YAML::LoadFile(path);
+    const config::Source src{path};
+    YAML::Node section = root;
+    if (root.IsMap()) {
+      const std::string key = "pipeline";
+      if (const YAML::Node p = root[key]; p.IsDefined()) section = p;
+    }
+    if (!section.IsNull()) config::decode(src, section, "pipeline", base);
+  } catch (const config::ConfigError& e) {
+    return Error{e.what()};
+  } catch (const YAML::Exception& e) {
+    return Error{path + ": " + e.what()};
+  }
+  if (auto st = base.validate(); !st) return Error{path + ": " + st.error()};
+  return base;
+}
+
+cv::Mat read_image(const std::string& path, const char* which, std::string& error) {
+  if (!std::filesystem::is_regular_file(path)) {
+    error = std::string(which) + " image " + path + ": no such file";
+    return {};
+  }
+  cv::Mat img = cv::imread(path, cv::IMREAD_GRAYSCALE);
+  if (img.empty()) error = std::string(which) + " image " + path + ": cannot decode";
+  return img;
+}
+
+void print_summary(const PipelineResult& r) {
+  std::printf(
+      "%zu label%s (left %d, right %d candidates), %.1f ms (detect %.1f, match %.1f, "
+      "reconstruct %.1f, refine %.1f)\n",
+      r.labels.size(), r.labels.size() == 1 ? "" : "s", r.left_candidates, r.right_candidates,
+      r.timing.total_ms, r.timing.detect_ms, r.timing.match_ms, r.timing.reconstruct_ms,
+      r.timing.refine_ms);
+  for (size_t i = 0; i < r.labels.size(); ++i) {
+    const LabelPose& l = r.labels[i];
+    std::printf(
+        "%s%zu: centroid [%.1f %.1f %.1f] mm  normal [%.3f %.3f %.3f]  size %.1f x %.1f mm"
+        "  matches %d  rms %.2f mm%s\n",
+        static_cast<int>(i) == r.best ? "*" : " ", i, l.centroid_mm[0], l.centroid_mm[1],
+        l.centroid_mm[2], l.z_axis[0], l.z_axis[1], l.z_axis[2], l.long_side_mm, l.short_side_mm,
+        l.matches, l.plane_rms_mm, l.cut_corner ? "  cut corner" : "");
+  }
+}
+
+}  // namespace
+
+int detect_command(const Args& args) {
+  std::string calib_path, left_path, right_path, config_path, json_path, annotate_path, method;
+  for (size_t i = 0; i < args.size(); ++i) {
+    const std::string& k = args[i];
+    if (k == "--help" || k == "-h") {
+      std::fputs(kUsage, stdout);
+      return 0;
+    }
+    if (i + 1 >= args.size()) {
+      std::fputs(kUsage, stderr);
+      return fail(k.rfind("--", 0) == 0 ? k + ": missing value"
+                                        : "unexpected argument '" + k + "'");
+    }
+    const std::string& v = args[++i];
+    if (k == "--calib") {
+      calib_path = v;
+    } else if (k == "--left") {
+      left_path = v;
+    } else if (k == "--right") {
+      right_path = v;
+    } else if (k == "--config") {
+      config_path = v;
+    } else if (k == "--json") {
+      json_path = v;
+    } else if (k == "--annotate") {
+      annotate_path = v;
+    } else if (k == "--method") {
+      method = v;
+    } else {
+      std::fputs(kUsage, stderr);
+      return fail("unknown option '" + k + "'");
+    }
+  }
+  if (calib_path.empty() || left_path.empty() || right_path.empty()) {
+    std::fputs(kUsage, stderr);
+    return fail("--calib, --left and --right are required");
+  }
+  auto calib = load_stereo_calibration(calib_path);
+  if (!calib) return fail(calib.error());
+
+  PipelineOptions options;
+  if (!method.empty()) {
+    const auto m = parse_pipeline_method(method);
+    if (!m) return fail("--method: '" + method + "' is not fast or paper");
+    if (*m == PipelineMethod::paper) options = PipelineOptions::paper();
+  }
+  if (!config_path.empty()) {
+    auto loaded = load_pipeline_options(config_path, options);
+    if (!loaded) return fail(loaded.error());
+    options = *loaded;
+    // --method wins over the file: it is the explicit shortcut on this command line.
+    if (method == "paper") {
+      const PipelineOptions paper = PipelineOptions::paper();
+      options.method = paper.method;
+      options.detection.detect_scale = paper.detection.detect_scale;
+      options.refine = paper.refine;
+    } else if (method == "fast") {
+      options.method = PipelineMethod::fast;
+    }
+  }
+
+  std::string error;
+  const cv::Mat left = read_image(left_path, "left", error);
+  if (left.empty()) return fail(error);
+  const cv::Mat right = read_image(right_path, "right", error);
+  if (right.empty()) return fail(error);
+  if (auto st = check_image_size(*calib, left.cols, left.rows); !st) {
+    return fail("left image " + left_path + ": " + st.error());
+  }
+  if (auto st = check_image_size(*calib, right.cols, right.rows); !st) {
+    return fail("right image " + right_path + ": " + st.error());
+  }
+
+  auto pipeline = Pipeline::create(*calib, options);
+  if (!pipeline) return fail(pipeline.error());
+  const PipelineResult result = pipeline->run(left, right);
+  if (!result.ok) return fail(result.message);
+
+  if (json_path == "-") {
+    std::printf("%s\n", to_json(result).c_str());
+  } else {
+    print_summary(result);
+    if (!json_path.empty()) {
+      std::ofstream out(json_path);
+      out << to_json(result) << "\n";
+      if (!out) return fail("--json " + json_path + ": cannot write");
+    }
+  }
+  if (!annotate_path.empty()) {
+    const cv::Mat img = annotate(left, right, result, *calib);
+    bool written = false;
+    try {
+      written = cv::imwrite(annotate_path, img);
+    } catch (const cv::Exception&) {
+      written = false;
+    }
+    if (!written) return fail("--annotate " + annotate_path + ": cannot write");
+  }
+  return 0;
 }
 
 }  // namespace labelpose::tools
