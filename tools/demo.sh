@@ -50,10 +50,27 @@ echo "$result"
 # The files driver serves the pairs in name order, so the first LOCATE sees the first scene.
 first_left=$(ls data/sample/*/left.png 2>/dev/null | head -n 1)
 truth=$(dirname "$first_left")/truth.json
-if [ -f "$truth" ]; then
-  echo "demo: rendered truth of $(dirname "$first_left") (left camera frame, mm):"
-  cat "$truth"
-  echo
+if [ -f "$truth" ] && [ -x /usr/bin/python3 ]; then
+  echo "demo: compared with the rendered truth of $(dirname "$first_left") (left camera frame):"
+  /usr/bin/python3 - "$truth" "$result" <<'PY'
+import json, math, sys
+truth = json.load(open(sys.argv[1]))["labels"]
+got = json.loads(sys.argv[2])
+if "centroid_mm" not in got:
+    print("  no label published (status %s)" % got.get("status"))
+    sys.exit(0)
+c = got["centroid_mm"]
+def dist(t):
+    return math.dist(c, t["centroid_mm"])
+best = min(range(len(truth)), key=lambda i: dist(truth[i]))
+t = truth[best]
+z, tz = got["z_axis"], t["z_axis"]
+dot = max(-1.0, min(1.0, sum(a * b for a, b in zip(z, tz))))
+print("  published centroid  [%8.2f %8.2f %8.2f] mm" % tuple(c))
+print("  truth label %-2d      [%8.2f %8.2f %8.2f] mm   (%d labels in the scene)"
+      % ((best,) + tuple(t["centroid_mm"]) + (len(truth),)))
+print("  centroid error %.2f mm, normal error %.2f deg" % (dist(t), math.degrees(math.acos(dot))))
+PY
 fi
 echo "demo: daemon log:"
 sed 's/^/  /' "$log"
