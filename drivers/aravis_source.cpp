@@ -646,10 +646,12 @@ GrabResult AravisStereoSource::grab(std::chrono::milliseconds timeout) {
     std::lock_guard control(m.control_mutex);
     if (m.state != SourceState::kStreaming) return lost_error();
     for (int i = 0; i < 2; ++i) {
-      if (have[i] && (software || !stale[i])) continue;
-      if (!silent.empty()) silent += " and ";
-      silent += m.cams[i]->side + " " + m.cams[i]->description;
-      if ((software || stale[i]) && !m.probe(*m.cams[i])) {
+      if (!have[i]) {
+        if (!silent.empty()) silent += " and ";
+        silent += m.cams[i]->side + " " + m.cams[i]->description;
+      }
+      // Silent after a trigger, or no frame for timeout_ms while streaming: is it still there?
+      if (((software && !have[i]) || stale[i]) && !m.probe(*m.cams[i])) {
         m.report_lost("camera " + m.cams[i]->description + " does not answer");
         return lost_error();
       }
@@ -659,6 +661,12 @@ GrabResult AravisStereoSource::grab(std::chrono::milliseconds timeout) {
                               : "no pair within sync_tolerance_ms " +
                                     std::to_string(m.options.sync_tolerance_ms) +
                                     (silent.empty() ? "" : " (silent: " + silent + ")");
+  std::uint64_t incomplete = 0;
+  {
+    std::lock_guard l(m.mutex);
+    incomplete = m.counters.incomplete_frames;
+  }
+  if (incomplete > 0) what += "; " + std::to_string(incomplete) + " incomplete frames so far";
   return GrabError{GrabErrorCode::kTimeout,
                    "cameras: timeout after " + std::to_string(timeout.count()) + " ms: " + what};
 }

@@ -111,10 +111,17 @@ class TaggedFakeCamera {
   /// Stands in for a trigger line: the fake has no input line, so with the camera configured
   /// for TriggerSource=Software the test fires the trigger from the camera's side, unseen by
   /// the driver (which in hardware mode never triggers by itself).
+  /// Microseconds until the fake's next frame slot (it starts frames on a fixed time grid).
+  [[nodiscard]] std::uint64_t us_to_next_slot() const {
+    return arv_fake_camera_get_sleep_time_for_next_frame(arv_gv_fake_camera_get_fake_camera(gv_),
+                                                         nullptr);
+  }
   void pulse() {
     arv_fake_camera_write_register(arv_gv_fake_camera_get_fake_camera(gv_),
                                    ARV_FAKE_CAMERA_REGISTER_TRIGGER_SOFTWARE, 1);
   }
+  /// Frames filled so far (the count stamped into the latest one).
+  [[nodiscard]] std::uint32_t filled() const { return filled_; }
 
  private:
   static void fill(ArvBuffer* buffer, void* data, guint32 /*exposure_us*/, guint32 /*gain*/,

@@ -2,6 +2,8 @@
 // AravisStereoSource against real Aravis fake GigE Vision cameras on two loopback addresses.
 #include <catch2/catch.hpp>
 #include <cstring>
+#include <optional>
+#include <vector>
 
 #include "drivers/aravis_source.hpp"
 #include "fake_cameras.hpp"
@@ -119,20 +121,48 @@ TEST_CASE("aravis gige: hardware trigger pairs frames by timestamp and not by or
   REQUIRE(std::holds_alternative<ld::GrabError>(r));
   CHECK(std::get<ld::GrabError>(r).code == ld::GrabErrorCode::kTimeout);
 
-  const auto pulse_both = [&] {
-    left.pulse();
-    right.pulse();
+  // A pulse written while the fake is between its trigger check and its frame is sometimes not
+  // seen; pulse again until each camera has filled one more frame (bounded).
+  const auto fire = [](std::initializer_list<lt::TaggedFakeCamera*> cams) {
+    std::vector<std::uint32_t> before;
+    for (auto* c : cams) before.push_back(c->filled());
+    for (int attempt = 0; attempt < 20; ++attempt) {
+      // A real line reaches both cameras at once; two register writes are only "at once" if no
+      // frame slot of the fakes' shared time grid falls between them.
+      if (const auto us = (*cams.begin())->us_to_next_slot(); us < 15000) {
+        std::this_thread::sleep_for(std::chrono::microseconds(us + 3000));
+      }
+      std::size_t i = 0;
+      for (auto* c : cams) {
+        if (c->filled() == before[i++]) c->pulse();
+      }
+      std::this_thread::sleep_for(100ms);
+      std::size_t done = 0;
+      i = 0;
+      for (auto* c : cams) done += c->filled() > before[i++] ? 1 : 0;
+      if (done == cams.size()) return true;
+    }
+    return false;
   };
-  pulse_both();
-  auto f = grab_ok(source);
+  const auto pulse_both = [&] { REQUIRE(fire({&left, &right})); };
+  // Should the two writes still land in different frame slots, their frames are too far apart
+  // to pair: the first pair is retried (bounded), the checks below need a clean start.
+  std::optional<ld::StereoFrame> first;
+  for (int attempt = 0; attempt < 10 && !first; ++attempt) {
+    pulse_both();
+    auto g = source.grab(1000ms);
+    if (auto* p = std::get_if<ld::StereoFrame>(&g)) first = std::move(*p);
+  }
+  REQUIRE(first);
+  auto f = *first;
   CHECK(count_of(f.left.image) == count_of(f.right.image));
   CHECK(f.left.image.at<unsigned char>(9, 9) == 70);
   CHECK(std::abs(f.left.timestamp_ns - f.right.timestamp_ns) <= 10'000'000);
 
   // The right camera misses a pulse: its partner-less left frame must be dropped, so from now on
   // the left count runs one ahead of the right one.
-  left.pulse();
-  std::this_thread::sleep_for(200ms);
+  REQUIRE(fire({&left}));
+  std::this_thread::sleep_for(100ms);
   pulse_both();
   f = grab_ok(source);
   CHECK(count_of(f.left.image) == count_of(f.right.image) + 1);
