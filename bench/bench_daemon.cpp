@@ -47,8 +47,13 @@ double percentile(std::vector<double> v, double p) {
 std::string proc_status(pid_t pid, const char* key) {
   std::ifstream in("/proc/" + std::to_string(pid) + "/status");
   for (std::string line; std::getline(in, line);)
-    if (line.rfind(key, 0) == 0) return line.substr(line.find(':') + 1);
-  return " ?";
+    if (line.rfind(key, 0) == 0) {
+      // "VmRSS:\t   53664 kB" -> "53664"
+      const auto first = line.find_first_of("0123456789");
+      const auto last = line.find_last_of("0123456789");
+      if (first != std::string::npos) return line.substr(first, last - first + 1);
+    }
+  return "?";
 }
 
 }  // namespace
