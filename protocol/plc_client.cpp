@@ -58,7 +58,9 @@ PlcClient::~PlcClient() {
 
 Status PlcClient::connect(const std::string& host, int port, int unit_id, int timeout_ms) {
   where_ = host + ":" + std::to_string(port);
-  ctx_ = modbus_new_tcp(host.c_str(), port);
+  // The protocol-independent variant resolves names ("localhost", a PLC's DNS name) and IPv6;
+  // modbus_new_tcp takes only a dotted quad.
+  ctx_ = modbus_new_tcp_pi(host.c_str(), std::to_string(port).c_str());
   if (ctx_ == nullptr) return Status::Fail("cannot create a Modbus context for " + where_);
   modbus_set_slave(ctx_, unit_id);
   const auto t = static_cast<std::uint32_t>(timeout_ms);

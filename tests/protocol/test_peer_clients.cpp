@@ -139,6 +139,10 @@ TEST_CASE("peer: labelpose trigger prints the pose as JSON and exits by status",
   CHECK(j["centroid_mm"][0] == 101.0);
   CHECK(j["euler"][0] == Approx(90.0));
 
+  // A name works as well as an address.
+  r = run(exe + " trigger --host localhost --port " + std::to_string(server.bound_port()) +
+          " --select 0");
+  CHECK(r.exit_code == 0);
   r = run(base + " --select 7");
   CHECK(r.exit_code == 1);
   CHECK(nlohmann::json::parse(r.out)["status"] == "BAD_INDEX");

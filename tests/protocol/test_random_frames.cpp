@@ -34,7 +34,7 @@ std::vector<std::uint8_t> random_frame(std::mt19937& rng) {
     pdu.push_back(0);
     pdu.push_back(static_cast<std::uint8_t>(rng() % 130));
   }
-  std::vector<std::uint8_t> adu = {byte(), byte(), 0, 0, 0, 0, 1};
+  std::vector<std::uint8_t> adu = {byte(), byte(), 0, 0, 0, 0, byte()};  // any unit id
   adu.insert(adu.end(), pdu.begin(), pdu.end());
   const auto length = static_cast<std::uint16_t>(adu.size() - 6);
   adu[4] = static_cast<std::uint8_t>(length >> 8);
