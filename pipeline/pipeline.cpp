@@ -184,32 +184,41 @@ bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const Ref
     // another depth: that corner pair breaks the epipolar constraint, the four triangulated
     // corners stop being a planar rectangle, or they leave the feature plane.
     const cv::Matx33d F = calib.fundamental();
-    std::array<cv::Vec3d, 4> Xc{};
+    auto to_pixels = [](const cv::Matx33d& M, const cv::Point2d& n) {
+      return cv::Point2d(M(0, 0) * n.x + M(0, 1) * n.y + M(0, 2), M(1, 1) * n.y + M(1, 2));
+    };
+    // One inconsistent pair is usually one corner badly localised in one image (weak edge, print
+    // near the corner); two or more mean the outline is not the label's (occlusion).
+    std::vector<cv::Vec3d> Xc;
+    int bad = 0;
     for (int k = 0; k < 4; ++k) {
-      const cv::Point2d l_px(calib.M1(0, 0) * lq.normalised[k].x +
-                                 calib.M1(0, 1) * lq.normalised[k].y + calib.M1(0, 2),
-                             calib.M1(1, 1) * lq.normalised[k].y + calib.M1(1, 2));
-      const cv::Point2d r_px(
-          calib.M2(0, 0) * right_norm[k].x + calib.M2(0, 1) * right_norm[k].y + calib.M2(0, 2),
-          calib.M2(1, 1) * right_norm[k].y + calib.M2(1, 2));
-      const double epi = epipolar_error_px(F, l_px, r_px);
-      if (epi > o.reconstruction.max_corner_transfer_px) return false;
-      if (!triangulate_midpoint(calib, lq.normalised[k], right_norm[k], Xc[k])) return false;
+      const cv::Point2d l_px = to_pixels(calib.M1, lq.normalised[k]);
+      const cv::Point2d r_px = to_pixels(calib.M2, right_norm[k]);
+      if (epipolar_error_px(F, l_px, r_px) > o.reconstruction.max_corner_transfer_px) {
+        ++bad;
+        continue;
+      }
+      cv::Vec3d X;
+      if (!triangulate_midpoint(calib, lq.normalised[k], right_norm[k], X)) return false;
+      Xc.push_back(X);
     }
-    const std::vector<cv::Vec3d> cv_corners(Xc.begin(), Xc.end());
-    const PlaneFit corner_fit = fit_plane_lsq(cv_corners, {});
-    const double corner_sigma = depth_sigma_mm(calib, z_med, kCornerSigmaPx);
+    if (bad >= 2) return false;
     cv::Vec3d cc(0, 0, 0);
-    for (const auto& X : Xc) cc += 0.25 * X;
-    double max_cos = 0;
-    for (int k = 0; k < 4; ++k) {
-      const cv::Vec3d e1 = Xc[(k + 1) % 4] - Xc[k], e0 = Xc[(k + 3) % 4] - Xc[k];
-      max_cos = std::max(max_cos, std::abs(e1.dot(e0)) / (cv::norm(e1) * cv::norm(e0) + 1e-12));
+    for (const auto& X : Xc) cc += X * (1.0 / static_cast<double>(Xc.size()));
+    if (Xc.size() == 4) {
+      const PlaneFit corner_fit = fit_plane_lsq(Xc, {});
+      const double corner_sigma = depth_sigma_mm(calib, z_med, kCornerSigmaPx);
+      double max_cos = 0;
+      for (int k = 0; k < 4; ++k) {
+        const cv::Vec3d e1 = Xc[(k + 1) % 4] - Xc[k], e0 = Xc[(k + 3) % 4] - Xc[k];
+        max_cos = std::max(max_cos, std::abs(e1.dot(e0)) / (cv::norm(e1) * cv::norm(e0) + 1e-12));
+      }
+      if (!corner_fit.ok ||
+          corner_fit.rms_mm > o.reconstruction.plane_inlier_sigma * corner_sigma) {
+        return false;
+      }
+      if (max_cos > kMaxCornerCos) return false;
     }
-    if (!corner_fit.ok || corner_fit.rms_mm > o.reconstruction.plane_inlier_sigma * corner_sigma) {
-      return false;
-    }
-    if (max_cos > kMaxCornerCos) return false;
     if (std::abs(plane.distance(cc)) > thr) return false;
     if (o.reconstruction.corner_weight > 0) {
       std::vector<cv::Vec3d> all = inliers;
