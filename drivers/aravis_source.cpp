@@ -204,6 +204,9 @@ std::string AravisStereoSource::Impl::connect(const AravisCameraOptions& o, Came
     return key + ": cannot open camera '" + name + "': " + take_error(error);
   }
   ArvDevice* device = arv_camera_get_device(cam.camera);
+  // Without this Aravis writes out-of-range values silently and the camera clamps or ignores
+  // them; a setting the camera cannot take must be an open() error naming the key.
+  arv_device_set_range_check_policy(device, ARV_RANGE_CHECK_POLICY_ENABLE);
   cam.control_lost = false;
   cam.lost_handler = g_signal_connect(device, "control-lost", G_CALLBACK(on_control_lost), &cam);
   const char* vendor = arv_camera_get_vendor_name(cam.camera, nullptr);
@@ -250,6 +253,16 @@ std::string AravisStereoSource::Impl::configure(const AravisCameraOptions& o, Ca
   const int h = o.region.height > 0 ? o.region.height : sensor_h / o.binning - o.region.y;
   arv_camera_set_region(c, o.region.x, o.region.y, w, h, &error);
   if (error) return fail("region");
+  int got_x = 0, got_y = 0, got_w = 0, got_h = 0;
+  arv_camera_get_region(c, &got_x, &got_y, &got_w, &got_h, &error);
+  if (error) return fail("region");
+  if (got_x != o.region.x || got_y != o.region.y || got_w != w || got_h != h) {
+    return key + ".region: asked for x " + std::to_string(o.region.x) + " y " +
+           std::to_string(o.region.y) + " " + std::to_string(w) + "x" + std::to_string(h) +
+           ", camera " + cam.description + " has x " + std::to_string(got_x) + " y " +
+           std::to_string(got_y) + " " + std::to_string(got_w) + "x" + std::to_string(got_h) +
+           " (sensor " + std::to_string(sensor_w) + "x" + std::to_string(sensor_h) + ")";
+  }
   if (o.exposure_us > 0) {
     arv_camera_set_exposure_time(c, o.exposure_us, &error);
     if (error) return fail("exposure_us");

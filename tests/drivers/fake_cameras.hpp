@@ -43,8 +43,11 @@ inline std::string enter_private_network() {
 /// or at destruction, so even a failing test leaves no process behind.
 class FakeCameraProcess {
  public:
-  FakeCameraProcess(std::string address, std::string serial)
-      : address_(std::move(address)), serial_(std::move(serial)) {}
+  /// `drop_per_mille` > 0 passes `-r N`: the fake drops N of every 1000 stream packets.
+  FakeCameraProcess(std::string address, std::string serial, int drop_per_mille = 0)
+      : address_(std::move(address)),
+        serial_(std::move(serial)),
+        drop_(std::to_string(drop_per_mille)) {}
   ~FakeCameraProcess() { kill(); }
   FakeCameraProcess(const FakeCameraProcess&) = delete;
   FakeCameraProcess& operator=(const FakeCameraProcess&) = delete;
@@ -52,8 +55,9 @@ class FakeCameraProcess {
   /// Starts the process and waits (bounded) until its GVCP port answers a discovery. "" = ok.
   std::string start() {
     kill();
-    const char* argv[] = {"arv-fake-gv-camera-0.8", "-i",   address_.c_str(), "-s",
-                          serial_.c_str(),          nullptr};
+    const char* argv[] = {
+        "arv-fake-gv-camera-0.8",      "-i",          address_.c_str(), "-s", serial_.c_str(),
+        drop_ == "0" ? nullptr : "-r", drop_.c_str(), nullptr};
     if (::posix_spawnp(&pid_, argv[0], nullptr, nullptr, const_cast<char**>(argv), environ) != 0) {
       pid_ = -1;
       return "cannot start arv-fake-gv-camera-0.8 (package aravis-tools)";
@@ -85,6 +89,7 @@ class FakeCameraProcess {
  private:
   std::string address_;
   std::string serial_;
+  std::string drop_;
   pid_t pid_ = -1;
 };
 

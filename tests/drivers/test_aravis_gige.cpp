@@ -279,3 +279,72 @@ TEST_CASE("aravis gige: unknown camera or feature and a timeout are clear errors
     grab_ok(source);
   }
 }
+
+TEST_CASE("aravis gige: pixel format and region and binning are applied and read back") {
+  REQUIRE(lt::enter_private_network().empty());
+  lt::FakeCameraProcess left(lt::kLeftAddress, "PL01");
+  lt::FakeCameraProcess right(lt::kRightAddress, "PR01");
+  REQUIRE(left.start().empty());
+  REQUIRE(right.start().empty());
+  auto o = gige_options();
+  o.left.pixel_format = "BayerRG8";
+  o.left.output = "bgr";
+  o.left.region = {16, 8, 200, 100};
+  o.right.binning = 2;
+  o.right.region = {0, 0, 120, 90};
+  o.right.gain_db = 2;
+  ld::AravisStereoSource source(o);
+  REQUIRE(source.open().empty());
+  const std::string settings = source.settings_json();
+  CHECK_THAT(settings, Catch::Contains("\"pixel_format\":\"BayerRG8\""));
+  CHECK_THAT(settings,
+             Catch::Contains("\"region\":{\"x\":16,\"y\":8,\"width\":200,\"height\":100}"));
+  CHECK_THAT(settings, Catch::Contains("\"binning\":2"));
+  std::string gain;
+  REQUIRE(source.read_feature(true, "GainRaw", gain).empty());
+  CHECK(gain == "2");
+  REQUIRE(source.start().empty());
+  const auto f = grab_ok(source);
+  CHECK(f.left.image.type() == CV_8UC3);
+  CHECK(f.left.image.size() == cv::Size(200, 100));
+  CHECK(f.right.image.type() == CV_8UC1);
+  CHECK(f.right.image.size() == cv::Size(120, 90));
+  source.close();
+
+  o.left.pixel_format = "Mono8";
+  o.left.region = {0, 0, 100000, 100};
+  ld::AravisStereoSource too_wide(o);
+  CHECK_THAT(too_wide.open(), Catch::StartsWith("cameras.left.region"));
+}
+
+TEST_CASE("aravis gige: incomplete frames are dropped and counted and never paired") {
+  REQUIRE(lt::enter_private_network().empty());
+  // The fakes drop 1 % of their stream packets (a frame here is ~55 packets); resends recover
+  // some frames, the rest arrive incomplete.
+  lt::FakeCameraProcess left(lt::kLeftAddress, "DL01", 10);
+  lt::FakeCameraProcess right(lt::kRightAddress, "DR01", 10);
+  REQUIRE(left.start().empty());
+  REQUIRE(right.start().empty());
+  auto o = gige_options();
+  o.trigger = "freerun";
+  o.left.frame_rate = 20;
+  o.right.frame_rate = 20;
+  o.sync_tolerance_ms = 5;
+  ld::AravisStereoSource source(o);
+  REQUIRE(source.open().empty());
+  REQUIRE(source.start().empty());
+  int pairs = 0;
+  for (int k = 0; k < 40 && (pairs < 3 || source.counters().incomplete_frames == 0); ++k) {
+    auto r = source.grab(1000ms);
+    if (auto* f = std::get_if<ld::StereoFrame>(&r)) {
+      ++pairs;
+      CHECK(f->left.image.size() == cv::Size(320, 240));
+      CHECK(f->right.image.size() == cv::Size(320, 240));
+    } else {
+      CHECK(std::get<ld::GrabError>(r).code == ld::GrabErrorCode::kTimeout);
+    }
+  }
+  CHECK(pairs >= 3);
+  CHECK(source.counters().incomplete_frames > 0);
+  source.close();
+}
