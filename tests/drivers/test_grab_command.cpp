@@ -32,7 +32,9 @@ std::string slurp(const std::string& path) {
 
 }  // namespace
 
-TEST_CASE("grab command: records pairs with metadata that the files driver replays") {
+TEST_CASE(
+    "grab command: lists the cameras and records pairs with metadata that the files driver "
+    "replays") {
   INFO("needs " << kLabelpose << ": build the labelpose target first");
   REQUIRE(std::filesystem::exists(kLabelpose));
   REQUIRE(lt::enter_private_network().empty());
@@ -41,6 +43,12 @@ TEST_CASE("grab command: records pairs with metadata that the files driver repla
   REQUIRE(left.start().empty());
   REQUIRE(right.start().empty());
   lt::TempDir dir;
+  // `labelpose cameras` lists both fakes with the values the config takes.
+  REQUIRE(run(kLabelpose + " cameras > " + dir.str("cameras.txt")) == 0);
+  const std::string listing = slurp(dir.str("cameras.txt"));
+  CHECK_THAT(listing, Catch::Contains("GL01") && Catch::Contains("127.0.0.2"));
+  CHECK_THAT(listing, Catch::Contains("GR01") && Catch::Contains("127.0.0.3"));
+  CHECK_THAT(listing, Catch::Contains("GigEVision"));
   const std::string config = dir.str("grab.yaml");
   std::ofstream(config) << "calibration: " << dir.str("calib.yaml") << "\n"
                         << "cameras:\n  driver: aravis\n"
