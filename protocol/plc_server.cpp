@@ -131,7 +131,10 @@ Status PlcServerImpl::start() {
   socklen_t len = sizeof bound;
   if (getsockname(listen_fd_, reinterpret_cast<sockaddr*>(&bound), &len) == 0)
     bound_port_ = ntohs(bound.sin_port);
-  wake_fd_ = eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
+  {
+    std::lock_guard lock(inbox_mutex_);
+    wake_fd_ = eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
+  }
   if (wake_fd_ < 0) {
     ::close(listen_fd_);
     listen_fd_ = -1;
@@ -154,18 +157,21 @@ void PlcServerImpl::stop() {
   connections_.clear();
   clients_ = 0;
   ::close(listen_fd_);
-  ::close(wake_fd_);
-  listen_fd_ = wake_fd_ = -1;
+  listen_fd_ = -1;
+  {
+    std::lock_guard lock(inbox_mutex_);
+    ::close(wake_fd_);
+    wake_fd_ = -1;
+  }
   modbus_free(ctx_);
   ctx_ = nullptr;
 }
 
 void PlcServerImpl::post(Message message) {
-  {
-    std::lock_guard lock(inbox_mutex_);
-    if (inbox_.size() >= kMaxInbox) inbox_.pop_front();
-    inbox_.push_back(std::move(message));
-  }
+  // The wake-up is written under the lock so a post racing stop() never writes to a closed fd.
+  std::lock_guard lock(inbox_mutex_);
+  if (inbox_.size() >= kMaxInbox) inbox_.pop_front();
+  inbox_.push_back(std::move(message));
   if (wake_fd_ >= 0) {
     const std::uint64_t one = 1;
     [[maybe_unused]] auto n = ::write(wake_fd_, &one, sizeof one);

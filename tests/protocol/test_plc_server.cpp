@@ -346,3 +346,20 @@ TEST_CASE("server: a busy port is reported with its address", "[protocol][net]")
   PlcServer third(invalid, daemon);
   CHECK_FALSE(third.start().ok());
 }
+
+TEST_CASE("server: stop is idempotent and posts after stop are harmless", "[protocol][net]") {
+  FakeDaemon daemon;
+  PlcServer server(local_options(), daemon);
+  server.set_recipe(3);  // before start: applied once the thread runs
+  REQUIRE(server.start().ok());
+  Client hmi(server.bound_port());
+  REQUIRE(eventually([&] { return hmi.read(148, 1) == std::vector<std::uint16_t>{3}; }));
+  server.stop();
+  server.stop();
+  CHECK(hmi.read(100, 1).empty());
+  LocateOutcome late;
+  late.request_id = 1;
+  server.publish_outcome(late);
+  server.set_camera_error(true);
+  CHECK(server.counters().clients == 0);
+}
