@@ -391,8 +391,11 @@ void Daemon::worker_loop() {
     out.cycle_ms = static_cast<std::uint32_t>(
         std::chrono::duration_cast<std::chrono::milliseconds>(Clock::now() - job->request.trigger)
             .count());
-    plc_->publish_outcome(out);
+    // Cleared before the outcome is posted: once the PLC sees done_id it may send the next
+    // LOCATE at once, and that must not find this request still marked in flight (BUSY). The
+    // protocol itself refuses a LOCATE until it has applied this outcome.
     in_flight_ = false;
+    plc_->publish_outcome(out);
 
     // Everything below happens after the PLC has its result: it must not add to cycle_ms.
     const std::string status(protocol::status_name(out.status));

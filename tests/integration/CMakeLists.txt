@@ -7,9 +7,10 @@ target_link_libraries(labelpose_tests_integration PRIVATE Catch2::Catch2WithMain
                       PkgConfig::MODBUS ${OpenCV_LIBS})
 target_compile_definitions(labelpose_tests_integration PRIVATE
   LABELPOSE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-  LABELPOSED_PATH="$<TARGET_FILE:labelposed>")
+  LABELPOSED_PATH="$<TARGET_FILE:labelposed>"
+  LABELPOSE_CLI_PATH="$<TARGET_FILE:labelpose>")
 labelpose_set_options(labelpose_tests_integration)
-add_dependencies(labelpose_tests_integration labelposed)
+add_dependencies(labelpose_tests_integration labelposed labelpose)
 # Label `threads` (one label only: catch_discover_tests splits a list): CI runs these under ASan
 # and TSan, with the daemon built with the same sanitizer.
 catch_discover_tests(labelpose_tests_integration TEST_PREFIX "integration: "

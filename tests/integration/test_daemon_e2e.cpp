@@ -6,6 +6,7 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <catch2/catch.hpp>
 #include <filesystem>
 #include <fstream>
@@ -341,4 +342,67 @@ TEST_CASE("a config error stops the start with file:line:column and key", "[inte
   CHECK(daemon.wait_exit(seconds(30)) == 1);
   CHECK(daemon.log().find(config + ":9:9: modbus.port: expected an integer in [0, 65535], got "
                                    "\"99999\"") != std::string::npos);
+}
+
+TEST_CASE("the diagnostics directory keeps only the newest images", "[integration][threads]") {
+  TempDir dir;
+  write_scene(dir.path(), three_labels());
+  DaemonProcess daemon(dir.path());
+  REQUIRE(daemon.start(write_config(dir.path(), "d.yaml")));  // diagnostics.keep: 2
+  PlcClient plc(daemon.port());
+  for (std::uint16_t id = 1; id <= 4; ++id) {
+    const auto v = plc.run(kLocate, 0, id);
+    REQUIRE(v);
+    REQUIRE(v->status == code(PlcStatus::kOk));
+    // The image is written after done_id; wait for it so the next one is newer.
+    REQUIRE(wait_for([&] { return journal_lines(dir.file("journal.jsonl")).size() == id; }));
+    REQUIRE(wait_for([&] { return count_files(dir.file("diag")) == std::min<int>(id, 2); }));
+  }
+  std::vector<std::string> names;
+  for (const auto& e : std::filesystem::directory_iterator(dir.file("diag")))
+    names.push_back(e.path().filename().string());
+  std::sort(names.begin(), names.end());
+  REQUIRE(names.size() == 2);
+  CHECK(names[0].find("_id3_OK.png") != std::string::npos);
+  CHECK(names[1].find("_id4_OK.png") != std::string::npos);
+}
+
+TEST_CASE("labelpose trigger (the README's PLC stand-in) gets the truth's pose from the daemon",
+          "[integration][threads]") {
+  TempDir dir;
+  const auto truth = write_scene(dir.path(), three_labels());
+  DaemonProcess daemon(dir.path());
+  REQUIRE(daemon.start(write_config(dir.path(), "d.yaml")));
+  const std::string out = dir.file("trigger.json");
+  const std::string cmd = std::string(LABELPOSE_CLI_PATH) + " trigger --host 127.0.0.1 --port " +
+                          std::to_string(daemon.port()) + " > " + out;
+  REQUIRE(std::system(cmd.c_str()) == 0);
+  std::ifstream in(out);
+  const auto j = nlohmann::json::parse(in);
+  INFO(j.dump());
+  REQUIRE(j["status"] == "OK");
+  PlcView v;
+  const auto vec = [&](const char* k) {
+    return cv::Vec3d(j[k][0].get<double>(), j[k][1].get<double>(), j[k][2].get<double>());
+  };
+  v.centroid_mm = vec("centroid_mm");
+  v.x_axis = vec("x_axis");
+  v.z_axis = vec("z_axis");
+  v.long_mm = j["size_mm"][0].get<double>();
+  v.short_mm = j["size_mm"][1].get<double>();
+  check_against_truth(v, truth);
+}
+
+TEST_CASE("back-to-back LOCATEs, each sent as soon as the last done_id shows, are never BUSY",
+          "[integration][threads]") {
+  TempDir dir;
+  write_scene(dir.path(), {});  // no labels: NO_LABEL, and fast, so the race window is hit often
+  DaemonProcess daemon(dir.path());
+  REQUIRE(daemon.start(write_config(dir.path(), "d.yaml")));
+  PlcClient plc(daemon.port());
+  for (std::uint16_t id = 1; id <= 30; ++id) {
+    const auto v = plc.run(kLocate, 0, id);
+    REQUIRE(v);
+    CHECK(v->status == code(PlcStatus::kNoLabel));
+  }
 }
