@@ -1,0 +1,353 @@
+// SPDX-License-Identifier: Apache-2.0
+// Unit tests of the pipeline stages on images and data drawn here with known truth.
+#include <catch2/catch.hpp>
+#include <cmath>
+#include <nlohmann/json.hpp>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/imgproc.hpp>
+#include <random>
+
+#include "pipeline/best_label.hpp"
+#include "pipeline/edge_refiner.hpp"
+#include "pipeline/label_detector.hpp"
+#include "pipeline/label_matcher.hpp"
+#include "pipeline/pipeline.hpp"
+#include "pipeline/reconstruction.hpp"
+#include "pipeline/result_json.hpp"
+
+using namespace labelpose;
+
+namespace {
+
+// Dark noisy background, a mid-grey box top, a white printed label: the detector's real case.
+cv::Mat draw_scene(const std::vector<cv::Point2f>& label, const std::vector<cv::Point2f>* box,
+                   std::uint64_t seed, cv::Size size = {640, 480}) {
+  const int ss = 8;  // supersampled drawing, then area-averaged: anti-aliased edges
+  cv::Mat big(size.height * ss, size.width * ss, CV_8UC1, cv::Scalar(50));
+  auto scaled = [&](const std::vector<cv::Point2f>& pts) {
+    std::vector<cv::Point> out;
+    for (const auto& p : pts)
+      out.emplace_back(cvRound((p.x + 0.5f) * ss - 0.5f), cvRound((p.y + 0.5f) * ss - 0.5f));
+    return out;
+  };
+  if (box != nullptr) cv::fillConvexPoly(big, scaled(*box), cv::Scalar(120));
+  cv::fillConvexPoly(big, scaled(label), cv::Scalar(225));
+  // Print: a few dark rows inside the label.
+  cv::Point2f c(0, 0);
+  for (const auto& p : label) c += p * (1.0f / label.size());
+  for (int r = -2; r <= 2; ++r) {
+    const cv::Point2f a = c + cv::Point2f(-12, 6.0f * r), b = c + cv::Point2f(12, 6.0f * r);
+    cv::line(big, cv::Point(cvRound(a.x * ss), cvRound(a.y * ss)),
+             cv::Point(cvRound(b.x * ss), cvRound(b.y * ss)), cv::Scalar(40), 2 * ss);
+  }
+  cv::Mat img;
+  cv::resize(big, img, size, 0, 0, cv::INTER_AREA);
+  cv::Mat noise(size, CV_16SC1);
+  cv::RNG rng(seed);
+  rng.fill(noise, cv::RNG::NORMAL, 0, 2.0);
+  cv::Mat img16;
+  img.convertTo(img16, CV_16SC1);
+  img16 += noise;
+  img16.convertTo(img, CV_8UC1);
+  return img;
+}
+
+std::vector<cv::Point2f> rotated_rect(cv::Point2f c, float w, float h, float deg) {
+  const float a = deg * static_cast<float>(CV_PI) / 180.0f;
+  const cv::Point2f u(std::cos(a), std::sin(a)), v(-std::sin(a), std::cos(a));
+  return {c - u * (w / 2) - v * (h / 2), c + u * (w / 2) - v * (h / 2),
+          c + u * (w / 2) + v * (h / 2), c - u * (w / 2) + v * (h / 2)};
+}
+
+double nearest(const std::array<cv::Point2d, 4>& corners, cv::Point2f p) {
+  double best = 1e300;
+  for (const auto& c : corners) best = std::min(best, std::hypot(c.x - p.x, c.y - p.y));
+  return best;
+}
+
+StereoCalibration simple_rig() {
+  StereoCalibration c;
+  c.M1 = cv::Matx33d(1000, 0, 640, 0, 1000, 480, 0, 0, 1);
+  c.M2 = c.M1;
+  c.T = cv::Vec3d(-50, 0, 0);
+  c.image_width = 1280;
+  c.image_height = 960;
+  return c;
+}
+
+}  // namespace
+
+TEST_CASE("detector finds a printed label on its box to sub-pixel accuracy", "[pipeline]") {
+  const auto label = rotated_rect({300, 240}, 140, 90, 17);
+  const auto box = rotated_rect({305, 245}, 200, 140, 17);
+  const cv::Mat img = draw_scene(label, &box, 1);
+  LabelDetector det(DetectionOptions{});
+  const LabelDetections d = det.detect(img);
+  REQUIRE(d.quads.size() == 1);
+  LabelQuad q = d.quads[0];
+  // Detection-resolution corners: pixel level at half resolution, the label and not its box.
+  for (const auto& p : label) CHECK(nearest(q.corners_px, p) < 4.0);
+  refine_corners_subpix(img, q, 5);
+  for (const auto& p : label) CHECK(nearest(q.corners_px, p) < 0.35);
+  CHECK_FALSE(q.cut_corner);
+}
+
+TEST_CASE("detector drops a label touching the image border", "[pipeline]") {
+  const auto label = rotated_rect({40, 240}, 140, 90, 10);  // left part outside the image
+  const cv::Mat img = draw_scene(label, nullptr, 2);
+  LabelDetector det(DetectionOptions{});
+  const LabelDetections d = det.detect(img);
+  CHECK(d.quads.empty());
+  CHECK(d.rejected_border + d.rejected_shape > 0);
+}
+
+TEST_CASE("detector reports a cut-corner label as its full rectangle", "[pipeline]") {
+  const auto rect = rotated_rect({320, 240}, 160, 100, -8);
+  // Chamfer: corner 2 cut off 25 px along both sides.
+  const cv::Point2f c2 = rect[2];
+  const cv::Point2f to1 = (rect[1] - c2) * (25.0f / static_cast<float>(cv::norm(rect[1] - c2)));
+  const cv::Point2f to3 = (rect[3] - c2) * (25.0f / static_cast<float>(cv::norm(rect[3] - c2)));
+  const std::vector<cv::Point2f> pentagon{rect[0], rect[1], c2 + to1, c2 + to3, rect[3]};
+  const cv::Mat img = draw_scene(pentagon, nullptr, 3);
+  LabelDetector det(DetectionOptions{});
+  const LabelDetections d = det.detect(img);
+  REQUIRE(d.quads.size() == 1);
+  const LabelQuad& q = d.quads[0];
+  CHECK(q.cut_corner);
+  REQUIRE(q.cut_index >= 0);
+  for (const auto& p : rect) CHECK(nearest(q.corners_px, p) < 4.0);
+  const cv::Point2d cut = q.corners_px[q.cut_index];
+  CHECK(std::hypot(cut.x - c2.x, cut.y - c2.y) < 4.0);
+  // The line fits along the sides then put the missing corner where the sides meet.
+  const cv::Matx33d M(1000, 0, 320, 0, 1000, 240, 0, 0, 1);
+  const QuadRefinement r =
+      refine_quad_edges(img, q.corners_px, M, cv::Mat::zeros(1, 5, CV_64F), EdgeRefinerOptions{});
+  REQUIRE(r.ok);
+  for (const auto& p : rect) CHECK(nearest(r.corners_px, p) < 0.5);
+}
+
+TEST_CASE("matcher keeps consistent matches and rejects epipolar outliers", "[pipeline]") {
+  const StereoCalibration calib = simple_rig();
+  MatchingOptions mo;
+  mo.min_label_matches = 5;
+  LabelQuad lq, rq;
+  lq.corners_px = {cv::Point2d(600, 400), {700, 400}, {700, 460}, {600, 460}};
+  lq.centroid_px = {650, 430};
+  rq = lq;
+  for (auto& p : rq.corners_px) p.x -= 33;  // 1500 mm away: disparity 33 px
+  rq.centroid_px.x -= 33;
+  LabelFeatures lf, rf;
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<float> u(0, 1);
+  const int n = 30;
+  lf.descriptors.create(n, 128, CV_32F);
+  rf.descriptors.create(n, 128, CV_32F);
+  for (int i = 0; i < n; ++i) {
+    for (int k = 0; k < 128; ++k) {
+      lf.descriptors.at<float>(i, k) = u(rng);
+      rf.descriptors.at<float>(i, k) = lf.descriptors.at<float>(i, k);
+    }
+    const cv::Point2f pl(605.0f + 3.0f * i, 405.0f + 1.7f * i);
+    // Every third match is displaced 5 px off its epipolar line (the image row here).
+    const cv::Point2f pr = pl + cv::Point2f(-33, i % 3 == 0 ? 5.0f : 0.0f);
+    lf.keypoints.emplace_back(pl, 4.0f, 30.0f, 0.1f, 1);
+    rf.keypoints.emplace_back(pr, 4.0f, 32.0f, 0.1f, 1);
+  }
+  undistort_features(lf, calib.M1, calib.D1);
+  undistort_features(rf, calib.M2, calib.D2);
+  const StereoMatches m = match_labels({lq}, {lf}, {rq}, {rf}, calib, mo, false, 1);
+  REQUIRE(m.pairs.size() == 1);
+  CHECK(m.pairs[0].matches.size() == 20);
+  CHECK(m.epipolar_rejected == 10);
+  for (const auto& fm : m.pairs[0].matches) CHECK(fm.epipolar_px < mo.epipolar_threshold_px);
+}
+
+TEST_CASE("matcher enforces the rotation constraint", "[pipeline]") {
+  const StereoCalibration calib = simple_rig();
+  MatchingOptions mo;
+  mo.min_label_matches = 3;
+  LabelQuad q;
+  q.corners_px = {cv::Point2d(600, 400), {700, 400}, {700, 460}, {600, 460}};
+  q.centroid_px = {650, 430};
+  LabelFeatures lf, rf;
+  lf.descriptors = cv::Mat::eye(8, 128, CV_32F);
+  rf.descriptors = cv::Mat::eye(8, 128, CV_32F);
+  for (int i = 0; i < 8; ++i) {
+    lf.keypoints.emplace_back(cv::Point2f(610.0f + 10 * i, 420), 4.0f, 10.0f, 0.1f, 1);
+    rf.keypoints.emplace_back(cv::Point2f(600.0f + 10 * i, 420), 4.0f, i < 4 ? 15.0f : 60.0f, 0.1f,
+                              1);
+  }
+  undistort_features(lf, calib.M1, calib.D1);
+  undistort_features(rf, calib.M2, calib.D2);
+  const StereoMatches m = match_labels({q}, {lf}, {q}, {rf}, calib, mo, true, 1);
+  REQUIRE(m.pairs.size() == 1);
+  CHECK(m.pairs[0].matches.size() == 4);
+}
+
+TEST_CASE("robust plane fit recovers a known plane despite outliers", "[pipeline]") {
+  const cv::Vec3d n = cv::normalize(cv::Vec3d(0.3, -0.2, -1.0));
+  const cv::Vec3d p0(100, -50, 1500);
+  const cv::Vec3d u = cv::normalize(n.cross(cv::Vec3d(1, 0, 0))), v = n.cross(u);
+  std::mt19937 rng(3);
+  std::normal_distribution<double> noise(0, 1.0);
+  std::uniform_real_distribution<double> pos(-60, 60);
+  std::vector<cv::Vec3d> pts;
+  for (int i = 0; i < 80; ++i) pts.push_back(p0 + pos(rng) * u + pos(rng) * v + noise(rng) * n);
+  for (int i = 0; i < 20; ++i)
+    pts.push_back(p0 + pos(rng) * u + pos(rng) * v + (40 + pos(rng)) * n);
+  const PlaneFit f = fit_plane_robust(pts, 4.0, 200);
+  REQUIRE(f.ok);
+  const double angle = std::acos(std::min(1.0, f.plane.normal.dot(n))) * 180 / CV_PI;
+  CHECK(angle < 1.5);
+  CHECK(std::abs(f.plane.distance(p0)) < 0.6);
+  CHECK(f.plane.normal.dot(p0) < 0);  // toward the camera
+  CHECK(f.inliers >= 78);
+  CHECK(f.inliers <= 85);
+}
+
+TEST_CASE("triangulation recovers a point seen by both cameras", "[pipeline]") {
+  StereoCalibration c = simple_rig();
+  cv::Rodrigues(cv::Vec3d(0.01, -0.02, 0.005), c.R);
+  const cv::Vec3d X(120, -80, 1400);
+  const cv::Vec3d Xr = c.R * X + c.T;
+  cv::Vec3d got;
+  REQUIRE(triangulate_midpoint(c, {X[0] / X[2], X[1] / X[2]}, {Xr[0] / Xr[2], Xr[1] / Xr[2]}, got));
+  CHECK(cv::norm(got - X) < 1e-6);
+}
+
+TEST_CASE("pose: right-handed, X along the long side, Z toward the camera", "[pipeline]") {
+  Plane plane;
+  plane.normal = cv::normalize(cv::Vec3d(0.2, 0.1, -1));
+  const cv::Vec3d c(50, 30, 1200);
+  plane.offset_mm = -plane.normal.dot(c);
+  // A 120 x 60 rectangle on the plane whose long side runs along image y (rotated 90 deg).
+  const cv::Vec3d a = cv::normalize(plane.normal.cross(cv::Vec3d(1, 0, 0)));
+  const cv::Vec3d b = plane.normal.cross(a);
+  const std::array<cv::Vec3d, 4> P{c - 60 * a - 30 * b, c + 60 * a - 30 * b, c + 60 * a + 30 * b,
+                                   c - 60 * a + 30 * b};
+  std::array<cv::Point2d, 4> norm{};
+  for (int k = 0; k < 4; ++k) norm[k] = {P[k][0] / P[k][2], P[k][1] / P[k][2]};
+  LabelPose pose;
+  std::array<int, 4> order{};
+  REQUIRE(pose_from_plane(plane, norm, pose, order));
+  CHECK(cv::norm(pose.centroid_mm - c) < 1e-6);
+  CHECK(pose.long_side_mm == Approx(120).epsilon(1e-6));
+  CHECK(pose.short_side_mm == Approx(60).epsilon(1e-6));
+  CHECK(std::abs(pose.x_axis.dot(a)) == Approx(1).epsilon(1e-9));
+  CHECK(cv::norm(pose.x_axis.cross(pose.y_axis) - pose.z_axis) < 1e-9);
+  CHECK(pose.z_axis.dot(pose.centroid_mm) < 0);
+  CHECK(std::abs(pose.x_axis.dot(pose.y_axis)) < 1e-12);
+  // Corner 0 at (-x, -y), corner 2 at (+x, +y).
+  CHECK((pose.corners_mm[0] - c).dot(pose.x_axis) < 0);
+  CHECK((pose.corners_mm[0] - c).dot(pose.y_axis) < 0);
+  CHECK((pose.corners_mm[2] - c).dot(pose.x_axis) > 0);
+  CHECK((pose.corners_mm[2] - c).dot(pose.y_axis) > 0);
+}
+
+TEST_CASE("best-label strategies order the labels", "[pipeline]") {
+  std::vector<LabelPose> labels(3);
+  labels[0].centroid_mm = {0, 100, 1500};  // far, low (y down is "down")
+  labels[0].matches = 50;
+  labels[0].z_axis = cv::normalize(cv::Vec3d(0.5, 0, -1));
+  labels[1].centroid_mm = {0, -200, 1200};  // nearest and highest
+  labels[1].matches = 10;
+  labels[1].z_axis = cv::normalize(cv::Vec3d(0.8, 0, -1));
+  labels[2].centroid_mm = {0, 0, 1400};
+  labels[2].matches = 30;
+  labels[2].z_axis = {0, 0, -1};  // facing the camera
+  auto first = [&](BestLabelStrategy s) {
+    auto l = labels;
+    rank_labels(l, s, {0, -1, 0});
+    return l[0].matches;
+  };
+  CHECK(first(BestLabelStrategy::most_matches) == 50);
+  CHECK(first(BestLabelStrategy::nearest) == 10);
+  CHECK(first(BestLabelStrategy::highest) == 10);
+  CHECK(first(BestLabelStrategy::least_tilt) == 30);
+  auto l = labels;
+  rank_labels(l, BestLabelStrategy::highest, {0, 1, 0});  // up along +y: label 0 is highest
+  CHECK(l[0].matches == 50);
+}
+
+TEST_CASE("JSON carries every field of the contract", "[pipeline]") {
+  PipelineResult r;
+  r.ok = true;
+  r.labels.resize(1);
+  r.labels[0].centroid_mm = {1, 2, 3};
+  r.labels[0].matches = 7;
+  r.labels[0].cut_corner = true;
+  r.best = 0;
+  r.timing.total_ms = 12.5;
+  const auto j = nlohmann::json::parse(to_json(r));
+  REQUIRE(j["labels"].size() == 1);
+  const auto& l = j["labels"][0];
+  for (const char* key :
+       {"centroid_mm", "x_axis", "y_axis", "z_axis", "corners_mm", "corners_left_px",
+        "corners_right_px", "size_mm", "matches", "plane_rms_mm", "cut_corner"}) {
+    CHECK(l.contains(key));
+  }
+  CHECK(l["centroid_mm"][2] == 3.0);
+  CHECK(l["corners_mm"].size() == 4);
+  CHECK(l["corners_mm"][0].size() == 3);
+  CHECK(l["corners_left_px"][0].size() == 2);
+  CHECK(l["matches"] == 7);
+  CHECK(l["cut_corner"] == true);
+  CHECK(j["best"] == 0);
+  for (const char* key : {"detect", "match", "reconstruct", "total"}) {
+    CHECK(j["timing_ms"].contains(key));
+  }
+  PipelineResult empty;
+  empty.ok = true;
+  const auto e = nlohmann::json::parse(to_json(empty));
+  CHECK(e["best"] == -1);
+  CHECK(e["labels"].empty());
+}
+
+TEST_CASE("options name the offending key", "[pipeline]") {
+  PipelineOptions o;
+  CHECK(o.validate().ok());
+  o.matching.max_rotation_deg = 0;
+  REQUIRE_FALSE(o.validate().ok());
+  CHECK(o.validate().error().find("pipeline.matching.max_rotation_deg") != std::string::npos);
+  o = {};
+  o.detection.mser_max_area = o.detection.mser_min_area;
+  CHECK(o.validate().error().find("pipeline.detection.mser_max_area") != std::string::npos);
+  o = {};
+  o.up_axis = {0, 0, 0};
+  CHECK(o.validate().error().find("pipeline.up_axis") != std::string::npos);
+  CHECK(PipelineOptions::paper().validate().ok());
+  CHECK(parse_best_label_strategy("least_tilt") == BestLabelStrategy::least_tilt);
+  CHECK_FALSE(parse_best_label_strategy("tallest").has_value());
+  CHECK(to_string(PipelineMethod::paper) == "paper");
+  CHECK(parse_pipeline_method("fast") == PipelineMethod::fast);
+}
+
+TEST_CASE("pipeline refuses bad input without throwing", "[pipeline]") {
+  auto bad = PipelineOptions{};
+  bad.matching.ratio = 2;
+  auto refused = Pipeline::create(simple_rig(), bad);
+  REQUIRE_FALSE(refused.ok());
+  CHECK(refused.error().find("pipeline.matching.ratio") != std::string::npos);
+
+  auto p = Pipeline::create(simple_rig(), PipelineOptions{});
+  REQUIRE(p.ok());
+  const cv::Mat good(960, 1280, CV_8UC1, cv::Scalar(60));
+  PipelineResult r = p->run(cv::Mat(), good);
+  CHECK_FALSE(r.ok);
+  CHECK(r.message.find("left") != std::string::npos);
+  r = p->run(good, cv::Mat(480, 640, CV_8UC1, cv::Scalar(60)));
+  CHECK_FALSE(r.ok);
+  r = p->run(cv::Mat(480, 640, CV_8UC1, cv::Scalar(60)),
+             cv::Mat(480, 640, CV_8UC1, cv::Scalar(60)));
+  CHECK_FALSE(r.ok);
+  CHECK(r.message.find("calibration") != std::string::npos);
+  r = p->run(cv::Mat(960, 1280, CV_32FC1, cv::Scalar(0)), good);
+  CHECK_FALSE(r.ok);
+  // Colour input and an empty scene: a normal result with zero labels.
+  cv::Mat colour;
+  cv::cvtColor(good, colour, cv::COLOR_GRAY2BGR);
+  r = p->run(colour, good);
+  CHECK(r.ok);
+  CHECK(r.labels.empty());
+  CHECK(r.best == -1);
+}
