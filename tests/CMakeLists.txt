@@ -20,6 +20,8 @@ function(labelpose_test_dir dir)
     LABELPOSE_BINARY_DIR="${PROJECT_BINARY_DIR}"
     LABELPOSE_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared")
   labelpose_set_options(${exe})
+  # Catch2 v2 is one large header: precompile it once per test program instead of once per file.
+  target_precompile_headers(${exe} PRIVATE <catch2/catch.hpp>)
   catch_discover_tests(${exe} TEST_PREFIX "${dir}: " WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
                        PROPERTIES LABELS "${dir};${ARG_LABELS}" TIMEOUT 600)
 endfunction()
