@@ -26,7 +26,7 @@ namespace {
 
 constexpr double kProfileStepPx = 0.25;
 // Half-width of the window around the gradient peak used for the centroid and the blur (px).
-constexpr double kWindowPx = 2.5;
+constexpr double kWindowPx = 3.0;
 // Half-width of the centroid window (px): about two blur sigmas of a typical edge.
 constexpr double kCentroidPx = 1.25;
 
@@ -266,20 +266,26 @@ EdgeFit fit_edge(const cv::Mat& gray, const CameraModel& cam, const cv::Point2d&
       ++count[j + half_bins];
     }
   }
-  double m0 = 0, m2 = 0;
+  // Blur from the step height over the peak slope of the mean profile: for a Gaussian-blurred
+  // step, sigma = step / (sqrt(2 pi) * peak). Unlike the second moment, this does not depend on
+  // the profile tails that the window truncates.
   bool complete = true;
   for (int j = -half_bins; j <= half_bins; ++j) {
     if (count[j + half_bins] == 0) complete = false;
   }
   if (complete) {
-    const double base = 0.5 * (mean.front() / count.front() + mean.back() / count.back());
-    for (int j = -half_bins; j <= half_bins; ++j) {
-      const double g = mean[j + half_bins] / count[j + half_bins] - base;
-      const double s = j * kProfileStepPx;
-      m0 += g;
-      m2 += g * s * s;
+    std::vector<double> g(mean.size());
+    for (size_t j = 0; j < mean.size(); ++j) g[j] = mean[j] / count[j];
+    double step = 0;
+    size_t jmax = 1;
+    for (size_t j = 0; j < g.size(); ++j) {
+      step += g[j] * kProfileStepPx;
+      if (j > 0 && j + 1 < g.size() && g[j] > g[jmax]) jmax = j;
     }
-    if (m0 > 0 && m2 > 0) fit.blur_px = std::sqrt(m2 / m0);
+    const double gm = g[jmax - 1], g0 = g[jmax], gp = g[jmax + 1];
+    const double denom = gm - 2 * g0 + gp;
+    const double peak = denom < 0 ? g0 - 0.125 * (gm - gp) * (gm - gp) / denom : g0;
+    if (step > 0 && peak > 0) fit.blur_px = step / (std::sqrt(2 * CV_PI) * peak);
   }
   return fit;
 }

@@ -1,8 +1,24 @@
 // SPDX-License-Identifier: Apache-2.0
-// Direct photometric plane refinement (stub: returns the initial plane unchanged).
+// Direct photometric plane refinement: robust Gauss-Newton / Levenberg-Marquardt on the left label
+// patch warped into the right image through the plane-induced mapping, coarse to fine.
+//
+// Written by hand because OpenCV has no plane-parametrised stereo alignment (findTransformECC
+// aligns a 2D homography and knows neither the calibration nor the lens distortion, so it cannot
+// constrain the warp to the three degrees of freedom of a plane).
 #include "pipeline/photometric_refiner.hpp"
 
+#include <Eigen/Cholesky>
+#include <Eigen/Core>
+#include <Eigen/LU>
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/imgproc.hpp>
+#include <vector>
+
+#include "pipeline/edge_refiner.hpp"
 
 namespace labelpose {
 
@@ -36,18 +52,455 @@ Status PhotometricRefinerOptions::validate() const {
   if (!(max_normal_change_deg > 0))
     return Status::Fail("photometric_refiner.max_normal_change_deg must be > 0");
   if (!(max_rms_grey > 0)) return Status::Fail("photometric_refiner.max_rms_grey must be > 0");
+  if (!(max_rms_fraction > 0))
+    return Status::Fail("photometric_refiner.max_rms_fraction must be > 0");
   if (min_pixels < 10) return Status::Fail("photometric_refiner.min_pixels must be >= 10");
   return Status::Ok();
 }
 
-PlaneRefinement refine_plane_photometric(
-    const cv::Mat& /*left_gray*/, const cv::Mat& /*right_gray*/, const StereoCalibration& /*calib*/,
-    const std::array<cv::Point2d, 4>& /*label_corners_left_px*/, const PlaneInLeft& initial,
-    const PhotometricRefinerOptions& /*options*/) {
+namespace {
+
+constexpr int kParams = 7;  // 3 plane (scaled inverse depth) + gain, gain x/y gradient, offset
+using Vec7 = Eigen::Matrix<double, kParams, 1>;
+using Mat7 = Eigen::Matrix<double, kParams, kParams>;
+
+// The OpenCV distortion model restricted to k1 k2 p1 p2 k3 k4 k5 k6 (the thin-prism and tilt
+// terms of 12/14-coefficient models must be zero), with its Jacobian. Evaluated per pixel per
+// iteration, where cv::projectPoints' per-call overhead would dominate.
+struct Distortion {
+  double k1 = 0, k2 = 0, p1 = 0, p2 = 0, k3 = 0, k4 = 0, k5 = 0, k6 = 0;
+
+  void apply(double x, double y, double& xd, double& yd, double J[4]) const {
+    const double r2 = x * x + y * y, r4 = r2 * r2, r6 = r4 * r2;
+    const double num = 1 + k1 * r2 + k2 * r4 + k3 * r6;
+    const double den = 1 + k4 * r2 + k5 * r4 + k6 * r6;
+    const double radial = num / den;
+    const double dnum = k1 + 2 * k2 * r2 + 3 * k3 * r4;
+    const double dden = k4 + 2 * k5 * r2 + 3 * k6 * r4;
+    const double dradial = (dnum * den - num * dden) / (den * den);  // d radial / d r2
+    xd = x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x);
+    yd = y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y;
+    J[0] = radial + 2 * x * x * dradial + 2 * p1 * y + 6 * p2 * x;
+    J[1] = 2 * x * y * dradial + 2 * p1 * x + 2 * p2 * y;
+    J[2] = 2 * x * y * dradial + 2 * p1 * x + 2 * p2 * y;
+    J[3] = radial + 2 * y * y * dradial + 6 * p1 * y + 2 * p2 * x;
+  }
+};
+
+Result<Distortion> read_distortion(const cv::Mat& dist, const char* key) {
+  cv::Mat d;
+  dist.convertTo(d, CV_64F);
+  d = d.reshape(1, 1);
+  const int n = d.cols;
+  if (n != 4 && n != 5 && n != 8 && n != 12 && n != 14)
+    return Error{std::string("photometric refiner: ") + key +
+                 " must have 4, 5, 8, 12 or 14 entries"};
+  for (int i = 8; i < n; ++i)
+    if (d.at<double>(i) != 0)
+      return Error{std::string("photometric refiner: ") + key +
+                   " thin-prism/tilt terms are not supported (must be 0)"};
+  Distortion out;
+  const double* p = d.ptr<double>();
+  out.k1 = p[0];
+  out.k2 = p[1];
+  out.p1 = p[2];
+  out.p2 = p[3];
+  if (n >= 5) out.k3 = p[4];
+  if (n >= 8) {
+    out.k4 = p[5];
+    out.k5 = p[6];
+    out.k6 = p[7];
+  }
+  return out;
+}
+
+// Bilinear sample of a float image; false outside the area where all four neighbours exist.
+inline bool bilinear(const cv::Mat& img, double x, double y, double& v) {
+  if (!(x >= 0 && y >= 0 && x < img.cols - 1 && y < img.rows - 1)) return false;
+  const int x0 = static_cast<int>(x), y0 = static_cast<int>(y);
+  const double fx = x - x0, fy = y - y0;
+  const float* r0 = img.ptr<float>(y0) + x0;
+  const float* r1 = img.ptr<float>(y0 + 1) + x0;
+  v = (1 - fy) * ((1 - fx) * r0[0] + fx * r0[1]) + fy * ((1 - fx) * r1[0] + fx * r1[1]);
+  return true;
+}
+
+// Image, gradients and offset of one pyramid level of a region of interest.
+struct Level {
+  cv::Mat img, gx, gy;  // CV_32F
+  double scale = 1;     // full-resolution pixels per level pixel
+  cv::Point origin;     // full-resolution pixel of level pixel (0, 0)
+};
+
+std::vector<Level> build_pyramid(const cv::Mat& gray, const cv::Rect& roi, double sigma,
+                                 int levels) {
+  std::vector<Level> out(levels);
+  cv::Mat f;
+  gray(roi).convertTo(f, CV_32F);
+  if (sigma > 0.05) cv::GaussianBlur(f, f, cv::Size(0, 0), sigma, sigma, cv::BORDER_REPLICATE);
+  for (int l = 0; l < levels; ++l) {
+    if (l > 0) cv::pyrDown(out[l - 1].img, f);
+    out[l].img = f;
+    out[l].scale = std::ldexp(1.0, l);
+    out[l].origin = roi.tl();
+    cv::Sobel(out[l].img, out[l].gx, CV_32F, 1, 0, 1, 0.5, 0, cv::BORDER_REPLICATE);
+    cv::Sobel(out[l].img, out[l].gy, CV_32F, 0, 1, 1, 0.5, 0, cv::BORDER_REPLICATE);
+  }
+  return out;
+}
+
+// One left sample: its undistorted normalised ray, its intensity and its photometric position.
+struct Sample {
+  double x, y;     // normalised left coordinates
+  double left;     // left intensity at this level
+  double xi, eta;  // position in the patch, about [-1, 1], for the gain gradient
+};
+
+struct Camera {
+  cv::Matx33d K;
+  Distortion dist;
+};
+
+struct Problem {
+  const Camera* right = nullptr;
+  cv::Matx33d R;
+  cv::Vec3d T;
+  double fb = 1;  // focal length times baseline: inverse depth times fb is about disparity (px)
+  const Level* level = nullptr;
+  const cv::Mat* saturated = nullptr;  // full-resolution right mask (CV_8U), level 0 only
+  cv::Point right_origin;
+  double huber_k = 10;
+  int saturation_grey = 250;
+};
+
+struct Accumulation {
+  Mat7 H = Mat7::Zero();
+  Vec7 g = Vec7::Zero();
+  double cost = 0;  // robust cost
+  double weighted_ss = 0;
+  double weight_sum = 0;
+  int n = 0;
+};
+
+// Residual r = I_right(warp) - (gain + gx*xi + gy*eta) * I_left - offset, and its Jacobian.
+Accumulation accumulate(const Problem& pb, const std::vector<Sample>& samples, const Vec7& theta) {
+  Accumulation acc;
+  const Level& lv = *pb.level;
+  const double inv_scale = 1.0 / lv.scale;
+  const double a = theta[0] / pb.fb, b = theta[1] / pb.fb, c = theta[2] / pb.fb;
+  const cv::Matx33d& K = pb.right->K;
+  Eigen::Matrix<double, kParams, 1> J;
+  for (const Sample& s : samples) {
+    const double w = a * s.x + b * s.y + c;  // inverse depth (1/mm)
+    if (!(w > 0)) continue;
+    // Homogeneous right ray R*m + T*w for m = (x, y, 1): exact for any plane.
+    const double n0 = pb.R(0, 0) * s.x + pb.R(0, 1) * s.y + pb.R(0, 2) + pb.T[0] * w;
+    const double n1 = pb.R(1, 0) * s.x + pb.R(1, 1) * s.y + pb.R(1, 2) + pb.T[1] * w;
+    const double n2 = pb.R(2, 0) * s.x + pb.R(2, 1) * s.y + pb.R(2, 2) + pb.T[2] * w;
+    if (!(n2 > 1e-6)) continue;
+    const double xr = n0 / n2, yr = n1 / n2;
+    double xd, yd, Jd[4];
+    pb.right->dist.apply(xr, yr, xd, yd, Jd);
+    const double u = K(0, 0) * xd + K(0, 1) * yd + K(0, 2);
+    const double v = K(1, 1) * yd + K(1, 2);
+    const double lu = (u - pb.right_origin.x) * inv_scale,
+                 lv_ = (v - pb.right_origin.y) * inv_scale;
+    double ir = 0, gxr = 0, gyr = 0;
+    if (!bilinear(lv.img, lu, lv_, ir)) continue;
+    if (pb.saturated) {
+      const int iu = static_cast<int>(std::lround(u)), iv = static_cast<int>(std::lround(v));
+      if (iu >= 0 && iv >= 0 && iu < pb.saturated->cols && iv < pb.saturated->rows &&
+          pb.saturated->at<std::uint8_t>(iv, iu))
+        continue;
+    } else if (ir >= pb.saturation_grey) {
+      continue;
+    }
+    bilinear(lv.gx, lu, lv_, gxr);
+    bilinear(lv.gy, lu, lv_, gyr);
+    // d(xr, yr)/dw, then through the distortion and the camera matrix to level pixels.
+    const double dxr = (pb.T[0] * n2 - n0 * pb.T[2]) / (n2 * n2);
+    const double dyr = (pb.T[1] * n2 - n1 * pb.T[2]) / (n2 * n2);
+    const double dxd = Jd[0] * dxr + Jd[1] * dyr, dyd = Jd[2] * dxr + Jd[3] * dyr;
+    const double du = (K(0, 0) * dxd + K(0, 1) * dyd) * inv_scale, dv = K(1, 1) * dyd * inv_scale;
+    const double dr_dw = (gxr * du + gyr * dv) / pb.fb;  // per unit of scaled theta
+
+    const double gain = theta[3] + theta[4] * s.xi + theta[5] * s.eta;
+    const double r = ir - gain * s.left - theta[6];
+    J << dr_dw * s.x, dr_dw * s.y, dr_dw, -s.left, -s.left * s.xi, -s.left * s.eta, -1.0;
+    const double ar = std::abs(r);
+    const double wt = ar <= pb.huber_k ? 1.0 : pb.huber_k / ar;
+    // Upper triangle by hand: Eigen's rankUpdate on a fixed 7x7 costs several times more here.
+    for (int i = 0; i < kParams; ++i) {
+      const double wj = wt * J[i];
+      for (int k = i; k < kParams; ++k) acc.H(i, k) += wj * J[k];
+      acc.g[i] += wj * r;
+    }
+    acc.cost += ar <= pb.huber_k ? 0.5 * r * r : pb.huber_k * (ar - 0.5 * pb.huber_k);
+    acc.weighted_ss += wt * r * r;
+    acc.weight_sum += wt;
+    ++acc.n;
+  }
+  acc.H = acc.H.selfadjointView<Eigen::Upper>();
+  return acc;
+}
+
+cv::Vec3d abc_from_plane(const PlaneInLeft& p) { return -p.normal / p.distance_mm; }
+
+PlaneInLeft plane_from_abc(const cv::Vec3d& abc) {
+  const double len = cv::norm(abc);
+  return PlaneInLeft{-abc / len, 1.0 / len};
+}
+
+}  // namespace
+
+PlaneRefinement refine_plane_photometric(const cv::Mat& left_gray, const cv::Mat& right_gray,
+                                         const StereoCalibration& calib,
+                                         const std::array<cv::Point2d, 4>& label_corners_left_px,
+                                         const PlaneInLeft& initial,
+                                         const PhotometricRefinerOptions& options) {
   PlaneRefinement out;
   out.plane = initial;
+  auto fail = [&out](std::string message) {
+    out.ok = false;
+    out.message = "photometric refiner: " + std::move(message);
+    return out;
+  };
+  if (const Status s = options.validate(); !s) return fail(s.error());
+  if (left_gray.empty() || right_gray.empty() || left_gray.type() != CV_8UC1 ||
+      right_gray.type() != CV_8UC1)
+    return fail("images must be non-empty CV_8UC1");
+  if (!(initial.distance_mm > 0) || !(std::abs(cv::norm(initial.normal) - 1) < 1e-6))
+    return fail("initial plane needs a unit normal and distance_mm > 0");
+  auto right_dist = read_distortion(calib.D2, "D2");
+  if (!right_dist) return fail(right_dist.error());
+  const Camera right_cam{calib.M2, *right_dist};
+
+  // Left region: the label quad widened by the ring, where the outline's gradients live.
+  std::vector<cv::Point> quad;
+  for (const auto& p : label_corners_left_px)
+    quad.emplace_back(static_cast<int>(std::lround(p.x)), static_cast<int>(std::lround(p.y)));
+  const int ring = static_cast<int>(std::ceil(options.ring_px));
+  const int margin = ring + 3 * (1 << (options.levels - 1)) + 4;
+  cv::Rect left_roi = cv::boundingRect(quad);
+  left_roi = cv::Rect(left_roi.x - margin, left_roi.y - margin, left_roi.width + 2 * margin,
+                      left_roi.height + 2 * margin) &
+             cv::Rect(0, 0, left_gray.cols, left_gray.rows);
+  if (left_roi.area() <= 0) return fail("label is outside the left image");
+  cv::Mat mask = cv::Mat::zeros(left_roi.size(), CV_8U);
+  std::vector<cv::Point> local;
+  for (const auto& p : quad) local.push_back(p - left_roi.tl());
+  cv::fillConvexPoly(mask, local, cv::Scalar(255));
+  if (ring > 0)
+    cv::dilate(mask, mask,
+               cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * ring + 1, 2 * ring + 1)));
+
+  // Right corners through the initial plane: they locate the right region and its outline.
+  std::vector<cv::Point2d> corners_in(label_corners_left_px.begin(), label_corners_left_px.end());
+  std::vector<cv::Point2d> corners_norm;
+  const cv::TermCriteria precise(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 30, 1e-10);
+  cv::undistortPoints(corners_in, corners_norm, calib.M1, calib.D1, cv::noArray(), cv::noArray(),
+                      precise);
+  cv::Point2d centre_norm(0, 0);
+  for (const auto& p : corners_norm) centre_norm += p * 0.25;
+  std::vector<cv::Point3d> corners_right_3d;
+  for (const auto& p : corners_norm) {
+    cv::Vec3d X;
+    if (!intersect_ray(initial, p, X)) return fail("initial plane does not meet a corner ray");
+    const cv::Vec3d Xr = calib.R * X + calib.T;
+    corners_right_3d.emplace_back(Xr[0], Xr[1], Xr[2]);
+  }
+  std::vector<cv::Point2d> corners_right_px;
+  cv::projectPoints(corners_right_3d, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), calib.M2, calib.D2,
+                    corners_right_px);
+  std::vector<cv::Point> quad_right;
+  for (const auto& p : corners_right_px)
+    quad_right.emplace_back(static_cast<int>(std::lround(p.x)), static_cast<int>(std::lround(p.y)));
+  // The right margin also absorbs how far the plane may move before it is rejected anyway.
+  const int right_margin = margin + 8;
+  cv::Rect right_roi = cv::boundingRect(quad_right);
+  right_roi = cv::Rect(right_roi.x - right_margin, right_roi.y - right_margin,
+                       right_roi.width + 2 * right_margin, right_roi.height + 2 * right_margin) &
+              cv::Rect(0, 0, right_gray.cols, right_gray.rows);
+  if (right_roi.area() <= 0) return fail("label is outside the right image");
+
+  // Blur matching: the sharper camera's patch is blurred by the difference of the edge blurs.
+  double extra_left = 0, extra_right = 0;
+  if (options.estimate_blur) {
+    EdgeRefinerOptions eo;
+    eo.search_px = 2.0;
+    std::array<cv::Point2d, 4> rc{};
+    for (int i = 0; i < 4; ++i) rc[i] = corners_right_px[i];
+    const QuadRefinement ql =
+        refine_quad_edges(left_gray, label_corners_left_px, calib.M1, calib.D1, eo);
+    const QuadRefinement qr = refine_quad_edges(right_gray, rc, calib.M2, calib.D2, eo);
+    if (ql.ok && qr.ok && ql.edge_blur_px > 0 && qr.edge_blur_px > 0) {
+      out.blur_left_px = ql.edge_blur_px;
+      out.blur_right_px = qr.edge_blur_px;
+      const double d2 = qr.edge_blur_px * qr.edge_blur_px - ql.edge_blur_px * ql.edge_blur_px;
+      (d2 > 0 ? extra_left : extra_right) = std::sqrt(std::abs(d2));
+    }
+  }
+  const double sigma_left = std::hypot(options.presmooth_sigma, extra_left);
+  const double sigma_right = std::hypot(options.presmooth_sigma, extra_right);
+  const std::vector<Level> left_pyr =
+      build_pyramid(left_gray, left_roi, sigma_left, options.levels);
+  const std::vector<Level> right_pyr =
+      build_pyramid(right_gray, right_roi, sigma_right, options.levels);
+  cv::Mat saturated;
+  cv::compare(right_gray, options.saturation_grey, saturated, cv::CMP_GE);
+  cv::Mat left_saturated;
+  cv::compare(left_gray(left_roi), options.saturation_grey, left_saturated, cv::CMP_GE);
+  cv::dilate(left_saturated, left_saturated, cv::Mat());
+  mask.setTo(0, left_saturated);
+
+  const cv::Point2d roi_centre(left_roi.x + left_roi.width / 2.0,
+                               left_roi.y + left_roi.height / 2.0);
+  const double roi_half = std::max(left_roi.width, left_roi.height) / 2.0;
+
+  Problem pb;
+  pb.right = &right_cam;
+  pb.R = calib.R;
+  pb.T = calib.T;
+  pb.fb = calib.M1(0, 0) * calib.baseline_mm();
+  pb.right_origin = right_roi.tl();
+  pb.huber_k = options.huber_k;
+  pb.saturation_grey = options.saturation_grey;
+
+  const cv::Vec3d abc0 = abc_from_plane(initial);
+  Vec7 theta;
+  theta << abc0[0] * pb.fb, abc0[1] * pb.fb, abc0[2] * pb.fb, 1.0, 0.0, 0.0, 0.0;
+  // Gain and offset start from the patch means so the first steps are geometric.
+  Mat7 final_H = Mat7::Zero();
+  double final_sigma2 = 0;
+  double left_spread = 0;
+
+  for (int l = options.levels - 1; l >= 0; --l) {
+    const Level& ll = left_pyr[l];
+    std::vector<cv::Point2d> px;
+    std::vector<double> values;
+    for (int y = 0; y < ll.img.rows; ++y) {
+      const int my = static_cast<int>(y * ll.scale);
+      if (my >= mask.rows) break;
+      const std::uint8_t* mrow = mask.ptr<std::uint8_t>(my);
+      const float* irow = ll.img.ptr<float>(y);
+      for (int x = 0; x < ll.img.cols; ++x) {
+        const int mx = static_cast<int>(x * ll.scale);
+        if (mx >= mask.cols) break;
+        if (!mrow[mx]) continue;
+        px.emplace_back(ll.origin.x + x * ll.scale, ll.origin.y + y * ll.scale);
+        values.push_back(irow[x]);
+      }
+    }
+    if (static_cast<int>(px.size()) < 30) continue;  // too coarse for this small label
+    std::vector<cv::Point2d> norm;
+    cv::undistortPoints(px, norm, calib.M1, calib.D1, cv::noArray(), cv::noArray(), precise);
+    std::vector<Sample> samples(px.size());
+    double mean_left = 0;
+    for (size_t i = 0; i < px.size(); ++i) {
+      samples[i] = Sample{norm[i].x, norm[i].y, values[i], (px[i].x - roi_centre.x) / roi_half,
+                          (px[i].y - roi_centre.y) / roi_half};
+      mean_left += values[i];
+    }
+    mean_left /= static_cast<double>(px.size());
+    if (l == 0) {
+      double ss = 0;
+      for (const double v : values) ss += (v - mean_left) * (v - mean_left);
+      left_spread = std::sqrt(ss / static_cast<double>(values.size()));
+    }
+
+    pb.level = &right_pyr[l];
+    pb.saturated = l == 0 ? &saturated : nullptr;
+    if (l == options.levels - 1) {
+      // Offset from the mean difference at the initial plane, so gain starts near 1.
+      Accumulation a0 = accumulate(pb, samples, theta);
+      if (a0.n > 0) theta[6] = -a0.g[6] / a0.H(6, 6);
+    }
+
+    double lambda = 1e-4;
+    Accumulation acc = accumulate(pb, samples, theta);
+    if (acc.n < 30) return fail("too few label pixels map into the right image");
+    const double level_scale = right_pyr[l].scale;
+    for (int it = 0; it < options.max_iterations; ++it) {
+      ++out.iterations;
+      Mat7 A = acc.H;
+      Vec7 rhs = -acc.g;
+      if (!options.estimate_gain_gradient) {
+        for (int i = 4; i <= 5; ++i) {
+          A.row(i).setZero();
+          A.col(i).setZero();
+          A(i, i) = 1;
+          rhs[i] = 0;
+        }
+      }
+      A.diagonal() *= (1 + lambda);
+      A.diagonal().array() += 1e-9;
+      const Vec7 delta = A.ldlt().solve(rhs);
+      if (!delta.allFinite()) return fail("singular normal equations");
+      // Step size at the corners in full-resolution pixels of disparity; small steps end the
+      // level (coarse levels only need to bring the finest one into its basin).
+      double motion = 0;
+      for (const auto& c : corners_norm)
+        motion = std::max(motion, std::abs(delta[0] * c.x + delta[1] * c.y + delta[2]));
+      const bool converged = motion < (l == 0 ? 2e-3 : 0.02 * level_scale);
+      const Vec7 trial = theta + delta;
+      const Accumulation next = accumulate(pb, samples, trial);
+      const double cost_now = acc.cost / std::max(1, acc.n);
+      const double cost_next = next.cost / std::max(1, next.n);
+      if (next.n >= 30 && cost_next <= cost_now) {
+        theta = trial;
+        acc = next;
+        lambda = std::max(1e-7, lambda * 0.3);
+      } else {
+        lambda *= 10;
+        if (lambda > 1e3) break;
+      }
+      if (converged) break;
+    }
+    if (l == 0) {
+      final_H = acc.H;
+      final_sigma2 = acc.weighted_ss / std::max(1.0, acc.weight_sum - kParams);
+      out.pixels = acc.n;
+      out.rms_grey = std::sqrt(acc.weighted_ss / std::max(1e-9, acc.weight_sum));
+    }
+  }
+  if (out.pixels == 0) return fail("label region has no pixels at full resolution");
+
+  const cv::Vec3d abc(theta[0] / pb.fb, theta[1] / pb.fb, theta[2] / pb.fb);
+  out.gain = theta[3];
+  out.offset = theta[6];
+  for (const auto& c : corners_norm)
+    if (!(abc[0] * c.x + abc[1] * c.y + abc[2] > 0))
+      return fail("refined plane passes behind the camera at a corner");
+  const PlaneInLeft refined = plane_from_abc(abc);
+  const double z0 = 1.0 / (abc0[0] * centre_norm.x + abc0[1] * centre_norm.y + abc0[2]);
+  const double z1 = 1.0 / (abc[0] * centre_norm.x + abc[1] * centre_norm.y + abc[2]);
+  const double ray_len =
+      std::sqrt(1 + centre_norm.x * centre_norm.x + centre_norm.y * centre_norm.y);
+  out.depth_change_mm = (z1 - z0) * ray_len;
+  const double normal_change_deg =
+      std::acos(std::clamp(refined.normal.dot(initial.normal), -1.0, 1.0)) * 180.0 / CV_PI;
+  {
+    const Mat7 cov = final_sigma2 * final_H.inverse();
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j) out.plane_covariance(i, j) = cov(i, j) / (pb.fb * pb.fb);
+  }
+  if (out.pixels < options.min_pixels)
+    return fail("only " + std::to_string(out.pixels) + " pixels (photometric_refiner.min_pixels)");
+  if (std::abs(out.depth_change_mm) > options.max_depth_change_mm)
+    return fail("depth moved " + std::to_string(out.depth_change_mm) +
+                " mm (photometric_refiner.max_depth_change_mm)");
+  if (normal_change_deg > options.max_normal_change_deg)
+    return fail("normal turned " + std::to_string(normal_change_deg) +
+                " deg (photometric_refiner.max_normal_change_deg)");
+  if (out.rms_grey > options.max_rms_grey)
+    return fail("rms " + std::to_string(out.rms_grey) + " grey (photometric_refiner.max_rms_grey)");
+  if (left_spread > 0 && out.rms_grey > options.max_rms_fraction * left_spread)
+    return fail("rms " + std::to_string(out.rms_grey) + " grey is over " +
+                std::to_string(options.max_rms_fraction) + " of the patch spread " +
+                std::to_string(left_spread) + " (photometric_refiner.max_rms_fraction)");
+  out.plane = refined;
   out.ok = true;
-  out.message = "stub: plane unchanged";
+  out.message = "ok";
   return out;
 }
 

@@ -39,6 +39,9 @@ struct PhotometricRefinerOptions {
   double presmooth_sigma = 1.0;
   /// Estimate each camera's edge blur from the label outline and blur the sharper patch to match.
   bool estimate_blur = true;
+  /// Model a linear gain gradient across the patch (vignetting, light fall-off) besides
+  /// gain/offset.
+  bool estimate_gain_gradient = true;
   /// Huber threshold on the intensity residual (grey levels).
   double huber_k = 10;
   /// Pixels at or above this grey level in either image are left out (clipping).
@@ -49,6 +52,9 @@ struct PhotometricRefinerOptions {
   double max_normal_change_deg = 25;
   /// Results with a robust intensity RMS above this fail (grey levels).
   double max_rms_grey = 25;
+  /// Results whose robust RMS exceeds this fraction of the left patch's grey-level spread fail
+  /// (catches wrong correspondences on low-contrast labels, where max_rms_grey is too loose).
+  double max_rms_fraction = 0.5;
   /// Minimum pixels inside the image in both cameras; fewer fail.
   int min_pixels = 200;
   [[nodiscard]] Status validate() const;
@@ -63,6 +69,7 @@ struct PlaneRefinement {
   int pixels = 0;                              ///< pixels used at the finest level
   double gain = 1, offset = 0;                 ///< right ~ gain * left + offset at convergence
   double blur_left_px = 0, blur_right_px = 0;  ///< estimated edge blur sigma (0: not estimated)
+  double depth_change_mm = 0;  ///< refined minus initial depth at the label centre ray
   /// Covariance of the inverse-depth plane (a, b, c) with 1/Z = a*x + b*y + c in normalised left
   /// coordinates (units 1/mm), from the Gauss-Newton normal matrix. For diagnostics.
   cv::Matx33d plane_covariance = cv::Matx33d::zeros();

@@ -26,6 +26,7 @@ struct LabelSceneSpec {
   double noise_sigma = 2.0;
   double blur_left_px = 0.6, blur_right_px = 0.8;
   double gain_right = 1.08, offset_right = -4;
+  int supersample = 8;   ///< rays per pixel along each axis (pixel integration)
   double texture = 1.0;  ///< scale of all texture contrast (0: plain label on plain cardboard)
   std::uint64_t seed = 1;
 };
@@ -97,7 +98,7 @@ inline cv::Mat render_camera(const cv::Matx33d& K, const cv::Mat& D,
                              const cv::Matx33d& cam_from_left, const cv::Vec3d& cam_centre_in_left,
                              const LabelScene& s, const LabelSceneSpec& spec, const cv::Rect& roi,
                              double blur, double gain, double offset, std::uint64_t noise_seed) {
-  constexpr int kSub = 4;
+  const int kSub = spec.supersample;
   std::vector<cv::Point2d> px;
   px.reserve(static_cast<size_t>(roi.area()) * kSub * kSub);
   for (int y = roi.y; y < roi.y + roi.height; ++y)
