@@ -199,21 +199,28 @@ struct Repeat {
   int labels = 0;
 };
 
-Repeat repeatability(const std::string& method, std::uint64_t seed, int runs) {
-  const RigGeometry rig = RigGeometry::close();
+// The same close-geometry layout photographed `runs` times with fresh noise, shared by the methods.
+std::vector<Scene> repeat_renders(std::uint64_t seed, int runs) {
   SceneOptions options;
+  std::vector<Scene> out;
+  for (int r = 0; r < runs; ++r) {
+    options.noise_seed = 1000 + static_cast<std::uint64_t>(r);
+    out.push_back(render_scene(RigGeometry::close(), options, seed));
+  }
+  return out;
+}
+
+Repeat repeatability(const std::string& method, const std::vector<Scene>& renders) {
   PipelineOptions popt = method == "paper" ? PipelineOptions::paper() : PipelineOptions{};
-  auto pipeline = Pipeline::create(rig.calibration(), popt);
+  auto pipeline = Pipeline::create(renders.front().calib, popt);
   Repeat rep;
   if (!pipeline.ok()) return rep;
+  const int runs = static_cast<int>(renders.size());
   std::vector<std::vector<cv::Vec3d>> centroids, normals, xs;
-  const Scene base = render_scene(rig, options, seed);
-  centroids.resize(base.labels.size());
-  normals.resize(base.labels.size());
-  xs.resize(base.labels.size());
-  for (int r = 0; r < runs; ++r) {
-    options.noise_seed = 1000 + r;
-    const Scene scene = r == 0 ? base : render_scene(rig, options, seed);
+  centroids.resize(renders.front().labels.size());
+  normals.resize(renders.front().labels.size());
+  xs.resize(renders.front().labels.size());
+  for (const Scene& scene : renders) {
     const PipelineResult res = pipeline->run(scene.left, scene.right);
     const SceneScore score = score_scene(scene, res);
     // score.errors does not say which detection matched: match again by centroid.
@@ -428,8 +435,9 @@ int main(int argc, char** argv) {
     std::printf(
         "| method | labels | centroid std (mm) | normal std (deg) | in-plane std (deg) |\n");
     std::printf("|---|---|---|---|---|\n");
+    const std::vector<Scene> renders = repeat_renders(args.seed * 1000 + 7, 20);
     for (const auto& m : args.methods) {
-      const Repeat r = repeatability(m, args.seed * 1000 + 7, 20);
+      const Repeat r = repeatability(m, renders);
       std::printf("| %s | %d | %s | %s | %s |\n", m.c_str(), r.labels,
                   fmt(r.centroid_std_mm, 4).c_str(), fmt(r.normal_std_deg, 4).c_str(),
                   fmt(r.in_plane_std_deg, 4).c_str());
