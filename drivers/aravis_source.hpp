@@ -57,8 +57,8 @@ struct AravisStereoOptions {
   std::string trigger_source = "Line0";  ///< input line for trigger: hardware
   double sync_tolerance_ms = 5.0;        ///< hardware/freerun: max |t_left - t_right|
   int buffer_count = 8;                  ///< stream buffers per camera
-  /// A camera that sends no frame for this long while one is expected (or whose control channel
-  /// reports lost) is declared lost; also bounds connecting and each control request.
+  /// A camera that sent no frame for this long while streaming is probed over its control
+  /// channel, and declared lost if it does not answer (as it is on Aravis's "control-lost").
   int timeout_ms = 2000;
   int reconnect_min_ms = 200;   ///< first reconnect attempt after loss
   int reconnect_max_ms = 5000;  ///< back-off doubles up to this
