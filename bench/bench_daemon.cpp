@@ -137,7 +137,7 @@ int main(int argc, char** argv) {
   modbus_set_response_timeout(ctx, 5, 0);
   if (modbus_connect(ctx) != 0) return 1;
   std::vector<double> latency_ms, cycle_ms;
-  int ok = 0, other = 0;
+  int by_status[8] = {};  // register 103 values 0..6, 7 = anything else
   for (int i = 0; i < requests; ++i) {
     const auto id = static_cast<std::uint16_t>(i % 65535 + 1);
     const std::uint16_t words[3] = {1, 0, id};
@@ -155,12 +155,14 @@ int main(int argc, char** argv) {
     latency_ms.push_back(std::chrono::duration<double, std::milli>(t1 - t0).count());
     cycle_ms.push_back(
         labelpose::protocol::decode_u32(&block[8], labelpose::protocol::WordOrder::kBig));
-    (block[3] == 0 ? ok : other)++;
+    ++by_status[std::min<int>(block[3], 7)];
   }
   modbus_close(ctx);
   modbus_free(ctx);
 
-  std::printf("requests done: %zu (status OK %d, other %d)\n", latency_ms.size(), ok, other);
+  std::printf("requests done: %zu (OK %d, BUSY %d, NO_LABEL %d, CAMERA_ERROR %d, other %d)\n",
+              latency_ms.size(), by_status[0], by_status[1], by_status[2], by_status[3],
+              by_status[4] + by_status[5] + by_status[6] + by_status[7]);
   std::printf("trigger -> done_id (PLC side, ms): median %.2f  p90 %.2f  p99 %.2f  max %.2f\n",
               percentile(latency_ms, 0.5), percentile(latency_ms, 0.9),
               percentile(latency_ms, 0.99), percentile(latency_ms, 1.0));
