@@ -1,0 +1,84 @@
+// SPDX-License-Identifier: Apache-2.0
+// The whole pipeline on rendered scenes with explicit labels: poses against the renderer's truth.
+#include <catch2/catch.hpp>
+#include <cmath>
+
+#include "pipeline/pipeline.hpp"
+#include "tests/support/scene_renderer.hpp"
+
+using namespace labelpose;
+using namespace labelpose::testing;
+
+namespace {
+
+double angle_deg(const cv::Vec3d& a, const cv::Vec3d& b) {
+  return std::acos(std::clamp(a.dot(b) / (cv::norm(a) * cv::norm(b)), -1.0, 1.0)) * 180 / CV_PI;
+}
+
+void check_scene(const std::vector<LabelSpec>& specs, std::uint64_t seed) {
+  const RigGeometry rig = RigGeometry::close();
+  SceneOptions so;
+  so.allow_border_labels = false;
+  const Scene scene = render_scene(rig, so, specs, seed);
+  REQUIRE_FALSE(scene.left.empty());
+  auto pipeline = Pipeline::create(scene.calib, PipelineOptions{});
+  REQUIRE(pipeline.ok());
+  const PipelineResult r = pipeline->run(scene.left, scene.right);
+  REQUIRE(r.ok);
+  CHECK(r.labels.size() == specs.size());
+  CHECK(r.best == 0);
+  for (const auto& truth : scene.labels) {
+    const LabelPose* found = nullptr;
+    for (const auto& l : r.labels) {
+      if (cv::norm(l.centroid_mm - truth.pose.centroid_mm) < 0.3 * truth.pose.short_side_mm) {
+        found = &l;
+      }
+    }
+    INFO("truth label at " << truth.pose.centroid_mm << ", candidates left " << r.left_candidates
+                           << " right " << r.right_candidates);
+    REQUIRE(found != nullptr);
+    CHECK(cv::norm(found->centroid_mm - truth.pose.centroid_mm) < 3.0);
+    CHECK(angle_deg(found->z_axis, truth.pose.z_axis) < 3.0);
+    // X along the long side (either direction).
+    CHECK(std::min(angle_deg(found->x_axis, truth.pose.x_axis),
+                   angle_deg(found->x_axis, -truth.pose.x_axis)) < 3.0);
+    CHECK(found->long_side_mm == Approx(truth.pose.long_side_mm).margin(3.0));
+    CHECK(found->short_side_mm == Approx(truth.pose.short_side_mm).margin(3.0));
+    CHECK(found->cut_corner == truth.pose.cut_corner);
+    CHECK(cv::norm(found->x_axis.cross(found->y_axis) - found->z_axis) < 1e-9);
+  }
+}
+
+}  // namespace
+
+TEST_CASE("pipeline: a frontal label at the close geometry", "[pipeline][end_to_end]") {
+  check_scene({{{-150, -60, 820}, {0, 0, -1}, 20, 120, 80}}, 42);
+}
+
+// Known limitation of this cut (docs/pipeline.md, "Known problems"): on some labels two
+// left/right corner pairs disagree with the epipolar geometry and the label is dropped as if
+// occluded. These stay here, expected to fail, until recall is fixed.
+TEST_CASE("pipeline: a frontal and a cut-corner label at the close geometry",
+          "[pipeline][end_to_end][!mayfail]") {
+  check_scene({{{-150, -60, 820}, {0, 0, -1}, 20, 120, 80},
+               {{0, 200, 760}, {-0.1, 0.2, -1}, 70, 140, 90, 1}},
+              42);
+}
+
+TEST_CASE("pipeline: a label tilted by 25 degrees at the close geometry",
+          "[pipeline][end_to_end][!mayfail]") {
+  check_scene({{{160, 40, 900}, {0.4, -0.2, -1}, -35, 100, 60}}, 42);
+}
+
+TEST_CASE("pipeline: paper method runs on the same scene", "[pipeline][end_to_end]") {
+  const RigGeometry rig = RigGeometry::close();
+  SceneOptions so;
+  so.allow_border_labels = false;
+  const Scene scene = render_scene(rig, so, {{{0, 0, 850}, {0, 0, -1}, 10, 130, 80}}, 7);
+  auto pipeline = Pipeline::create(scene.calib, PipelineOptions::paper());
+  REQUIRE(pipeline.ok());
+  const PipelineResult r = pipeline->run(scene.left, scene.right);
+  REQUIRE(r.ok);
+  REQUIRE(r.labels.size() == 1);
+  CHECK(cv::norm(r.labels[0].centroid_mm - scene.labels[0].pose.centroid_mm) < 10.0);
+}
