@@ -46,7 +46,11 @@ void check_against_truth(const PlcView& v, const std::vector<labelpose::testing:
 std::vector<nlohmann::json> journal_lines(const std::string& path) {
   std::vector<nlohmann::json> lines;
   std::ifstream in(path);
-  for (std::string line; std::getline(in, line);) lines.push_back(nlohmann::json::parse(line));
+  // A line being written while we read may be incomplete; it counts once it parses.
+  for (std::string line; std::getline(in, line);) {
+    auto j = nlohmann::json::parse(line, nullptr, false);
+    if (!j.is_discarded()) lines.push_back(std::move(j));
+  }
   return lines;
 }
 
