@@ -15,6 +15,7 @@
 #include <set>
 #include <thread>
 
+#include "pipeline/rigid_transform.hpp"
 #include "tests/integration/daemon_harness.hpp"
 
 using namespace labelpose::itest;
@@ -409,4 +410,42 @@ TEST_CASE("back-to-back LOCATEs, each sent as soon as the last done_id shows, ar
     REQUIRE(v);
     CHECK(v->status == code(PlcStatus::kNoLabel));
   }
+}
+
+TEST_CASE("output.frame: robot publishes poses through robot_from_cam", "[integration][threads]") {
+  TempDir dir;
+  const auto truth = write_scene(dir.path(), three_labels());
+  // A robot base 90 degrees about z from the camera, 1 m away.
+  labelpose::RigidTransform robot_from_cam;
+  robot_from_cam.R = cv::Matx33d(0, -1, 0, 1, 0, 0, 0, 0, 1);
+  robot_from_cam.t_mm = cv::Vec3d(1000, -200, 300);
+  REQUIRE(labelpose::save_robot_from_cam(robot_from_cam, {}, dir.file("robot_from_cam.yaml")));
+  const std::string config = write_config(dir.path(), "d.yaml");
+  std::string text;
+  {
+    std::ifstream in(config);
+    text.assign(std::istreambuf_iterator<char>(in), {});
+  }
+  const auto at = text.find("output:\n");
+  REQUIRE(at != std::string::npos);
+  text.insert(at + 8,
+              "  frame: robot\n  robot_from_cam: " + dir.file("robot_from_cam.yaml") + "\n");
+  std::ofstream(config) << text;
+
+  DaemonProcess daemon(dir.path());
+  REQUIRE(daemon.start(config));
+  PlcClient plc(daemon.port());
+  const auto v = plc.run(kLocate, 0, 3);
+  REQUIRE(v);
+  REQUIRE(v->status == code(PlcStatus::kOk));
+  // Map the truth into the robot frame and compare there.
+  auto truth_in_robot = truth;
+  for (auto& t : truth_in_robot) {
+    t.pose.centroid_mm = robot_from_cam.apply(t.pose.centroid_mm);
+    t.pose.x_axis = robot_from_cam.rotate(t.pose.x_axis);
+    t.pose.z_axis = robot_from_cam.rotate(t.pose.z_axis);
+  }
+  check_against_truth(*v, truth_in_robot);
+  // In the camera frame it would be far from every truth label (the transform moves it ~1 m).
+  CHECK(nearest_truth(truth, v->centroid_mm).second > 100.0);
 }
