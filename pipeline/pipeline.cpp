@@ -30,6 +30,10 @@ constexpr double kFeatureSigmaPx = 0.3;
 constexpr double kCornerSigmaPx = 0.15;
 // Corners of a real label meet at right angles: |cos| of the worst 3D corner angle, at most.
 constexpr double kMaxCornerCos = 0.3;
+// Rejecting labels whose corners disagree between the images (an occlusion test) cost far more
+// recall than it gained precision on the benchmark scenes: inconsistent corners are left out of
+// the plane instead (see docs/pipeline.md, known problems).
+constexpr bool kRejectInconsistentCorners = false;
 
 // A quad after full-resolution refinement, with its corners in normalised coordinates.
 struct RefinedQuad {
@@ -202,7 +206,7 @@ bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const Ref
       if (!triangulate_midpoint(calib, lq.normalised[k], right_norm[k], X)) return false;
       Xc.push_back(X);
     }
-    if (bad >= 2) return false;
+    if (bad >= 2 && kRejectInconsistentCorners) return false;
     cv::Vec3d cc(0, 0, 0);
     for (const auto& X : Xc) cc += X * (1.0 / static_cast<double>(Xc.size()));
     if (Xc.size() == 4) {
@@ -213,13 +217,19 @@ bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const Ref
         const cv::Vec3d e1 = Xc[(k + 1) % 4] - Xc[k], e0 = Xc[(k + 3) % 4] - Xc[k];
         max_cos = std::max(max_cos, std::abs(e1.dot(e0)) / (cv::norm(e1) * cv::norm(e0) + 1e-12));
       }
-      if (!corner_fit.ok ||
-          corner_fit.rms_mm > o.reconstruction.plane_inlier_sigma * corner_sigma) {
+      if (kRejectInconsistentCorners &&
+          (!corner_fit.ok ||
+           corner_fit.rms_mm > o.reconstruction.plane_inlier_sigma * corner_sigma ||
+           max_cos > kMaxCornerCos)) {
         return false;
       }
-      if (max_cos > kMaxCornerCos) return false;
+      if (!corner_fit.ok ||
+          corner_fit.rms_mm > o.reconstruction.plane_inlier_sigma * corner_sigma ||
+          max_cos > kMaxCornerCos) {
+        Xc.clear();  // inconsistent corners: the feature plane alone
+      }
     }
-    if (std::abs(plane.distance(cc)) > thr) return false;
+    if (!Xc.empty() && std::abs(plane.distance(cc)) > thr) Xc.clear();
     if (o.reconstruction.corner_weight > 0) {
       std::vector<cv::Vec3d> all = inliers;
       std::vector<double> w(all.size(), 1.0);
