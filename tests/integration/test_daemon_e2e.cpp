@@ -359,9 +359,15 @@ TEST_CASE("the diagnostics directory keeps only the newest images", "[integratio
     const auto v = plc.run(kLocate, 0, id);
     REQUIRE(v);
     REQUIRE(v->status == code(PlcStatus::kOk));
-    // The image is written after done_id; wait for it so the next one is newer.
-    REQUIRE(wait_for([&] { return journal_lines(dir.file("journal.jsonl")).size() == id; }));
-    REQUIRE(wait_for([&] { return count_files(dir.file("diag")) == std::min<int>(id, 2); }));
+    // The image is written after done_id (and after the journal line): wait until this
+    // request's image is there and the oldest beyond `keep` is gone.
+    const std::string mine = "_id" + std::to_string(id) + "_OK.png";
+    REQUIRE(wait_for([&] {
+      bool found = false;
+      for (const auto& e : std::filesystem::directory_iterator(dir.file("diag")))
+        found = found || e.path().filename().string().find(mine) != std::string::npos;
+      return found && count_files(dir.file("diag")) == std::min<int>(id, 2);
+    }));
   }
   std::vector<std::string> names;
   for (const auto& e : std::filesystem::directory_iterator(dir.file("diag")))
