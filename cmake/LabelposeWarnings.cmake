@@ -3,7 +3,12 @@
 add_library(labelpose_build_options INTERFACE)
 target_compile_options(labelpose_build_options INTERFACE -Wall -Wextra -Wshadow)
 if(LABELPOSE_WERROR)
-  target_compile_options(labelpose_build_options INTERFACE -Werror)
+  # GCC 12's middle-end warnings below fire falsely inside libstdc++'s std::string (GCC bugs
+  # 105651, 107138) depending on string lengths, even on the length of the build path: a clean
+  # clone elsewhere failed where the developer's tree passed. They stay warnings, not errors.
+  target_compile_options(labelpose_build_options INTERFACE -Werror
+    $<$<CXX_COMPILER_ID:GNU>:-Wno-error=array-bounds -Wno-error=stringop-overflow
+    -Wno-error=dangling-pointer -Wno-error=restrict>)
 endif()
 if(LABELPOSE_SANITIZE STREQUAL "address")
   target_compile_options(labelpose_build_options INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)

@@ -16,7 +16,7 @@ using namespace std::chrono_literals;
 
 namespace {
 
-const std::string kLabelpose = std::string(LABELPOSE_BINARY_DIR) + "/bin/labelpose";
+const std::string kLabelpose = LABELPOSE_BINARY_DIR "/bin/labelpose";
 
 int run(const std::string& command) {
   const int status = std::system(command.c_str());

@@ -43,7 +43,7 @@ ModbusOptions local_options() {
 }
 
 std::string labelpose_binary() {
-  const std::string path = std::string(LABELPOSE_BINARY_DIR) + "/bin/labelpose";
+  const std::string path = LABELPOSE_BINARY_DIR "/bin/labelpose";
   INFO("these tests need the labelpose executable: build target 'labelpose' first");
   REQUIRE(std::filesystem::exists(path));
   return path;
@@ -57,8 +57,7 @@ TEST_CASE("peer: pymodbus runs the handshake and reads the block", "[protocol][n
   PlcServer server(local_options(), daemon);
   REQUIRE(server.start().ok());
   daemon.run_auto(server, 2);
-  const std::string script =
-      std::string(LABELPOSE_SOURCE_DIR) + "/tests/protocol/pymodbus_handshake.py";
+  const std::string script = LABELPOSE_SOURCE_DIR "/tests/protocol/pymodbus_handshake.py";
   const auto r =
       run("/usr/bin/python3 " + script + " " + std::to_string(server.bound_port()) + " 321");
   REQUIRE(r.exit_code == 0);
