@@ -4,7 +4,7 @@
 find_package(Catch2 REQUIRED)
 include(Catch)
 
-# labelpose_test_dir(<dir> LIBS ... [LABELS ...]): one Catch2 executable labelpose_tests_<dir>
+# labelpose_test_dir(<dir> LIBS ... [LABELS <label>]): one Catch2 executable labelpose_tests_<dir>
 # from every .cpp in tests/<dir>/, each TEST_CASE a ctest test.
 function(labelpose_test_dir dir)
   cmake_parse_arguments(ARG "" "" "LIBS;LABELS" ${ARGN})
@@ -22,8 +22,16 @@ function(labelpose_test_dir dir)
   labelpose_set_options(${exe})
   # Catch2 v2 is one large header: precompile it once per test program instead of once per file.
   target_precompile_headers(${exe} PRIVATE <catch2/catch.hpp>)
+  # One label per test: catch_discover_tests splits a list value into separate property names, so
+  # "drivers;threads" would silently drop 'threads'. Test names carry the folder ("drivers: ..."),
+  # so `ctest -R '^drivers:'` selects by module; `ctest -L threads` selects what CI sanitizes.
+  if(ARG_LABELS)
+    set(label ${ARG_LABELS})
+  else()
+    set(label ${dir})
+  endif()
   catch_discover_tests(${exe} TEST_PREFIX "${dir}: " WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
-                       PROPERTIES LABELS "${dir};${ARG_LABELS}" TIMEOUT 600)
+                       PROPERTIES LABELS ${label} TIMEOUT 600)
 endfunction()
 
 add_subdirectory(support)
