@@ -55,16 +55,15 @@ TEST_CASE("pipeline: a frontal label at the close geometry", "[pipeline][end_to_
   check_scene({{{-150, -60, 820}, {0, 0, -1}, 20, 120, 80}}, 42);
 }
 
-// Known limitation of this cut (docs/pipeline.md, "Known problems"): on some labels two
-// left/right corner pairs disagree with the epipolar geometry and the label is dropped as if
-// occluded. These stay here, expected to fail, until recall is fixed.
 TEST_CASE("pipeline: a frontal and a cut-corner label at the close geometry",
-          "[pipeline][end_to_end][!mayfail]") {
+          "[pipeline][end_to_end]") {
   check_scene({{{-150, -60, 820}, {0, 0, -1}, 20, 120, 80},
                {{0, 200, 760}, {-0.1, 0.2, -1}, 70, 140, 90, 1}},
               42);
 }
 
+// Known limitation of this cut (docs/pipeline.md, "Known problems"): this tilted label is
+// detected in both images but not reported. Kept, expected to fail, until recall is fixed.
 TEST_CASE("pipeline: a label tilted by 25 degrees at the close geometry",
           "[pipeline][end_to_end][!mayfail]") {
   check_scene({{{160, 40, 900}, {0.4, -0.2, -1}, -35, 100, 60}}, 42);
