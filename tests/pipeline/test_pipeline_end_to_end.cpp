@@ -63,9 +63,10 @@ TEST_CASE("pipeline: a frontal and a cut-corner label at the close geometry",
 }
 
 // Known limitation of this cut (docs/pipeline.md, "Known problems"): this tilted label is
-// detected in both images but not reported. Kept, expected to fail, until recall is fixed.
+// detected in both images but not reported. Hidden ([.]) rather than [!mayfail], which could never
+// fail: run it with `labelpose_tests_pipeline "[known_gap]"`; unhide it when recall is fixed.
 TEST_CASE("pipeline: a label tilted by 25 degrees at the close geometry",
-          "[pipeline][end_to_end][!mayfail]") {
+          "[.][known_gap][pipeline][end_to_end]") {
   check_scene({{{160, 40, 900}, {0.4, -0.2, -1}, -35, 100, 60}}, 42);
 }
 
