@@ -145,16 +145,20 @@ TEST_CASE("aravis gige: hardware trigger pairs frames by timestamp and not by or
     return false;
   };
   const auto pulse_both = [&] { REQUIRE(fire({&left, &right})); };
-  // Should the two writes still land in different frame slots, their frames are too far apart
-  // to pair: the first pair is retried (bounded), the checks below need a clean start.
-  std::optional<ld::StereoFrame> first;
-  for (int attempt = 0; attempt < 10 && !first; ++attempt) {
-    pulse_both();
-    auto g = source.grab(1000ms);
-    if (auto* p = std::get_if<ld::StereoFrame>(&g)) first = std::move(*p);
-  }
-  REQUIRE(first);
-  auto f = *first;
+  // Should the two writes still land in different frame slots (a loaded machine), their frames are
+  // too far apart to pair: every pair is retried (bounded). A straddled pulse advances both
+  // cameras by one frame each, so a retry keeps the relation between the two frame counts.
+  const auto pulse_and_grab = [&] {
+    std::optional<ld::StereoFrame> pair;
+    for (int attempt = 0; attempt < 10 && !pair; ++attempt) {
+      pulse_both();
+      auto g = source.grab(1000ms);
+      if (auto* p = std::get_if<ld::StereoFrame>(&g)) pair = std::move(*p);
+    }
+    REQUIRE(pair);
+    return *pair;
+  };
+  auto f = pulse_and_grab();
   CHECK(count_of(f.left.image) == count_of(f.right.image));
   CHECK(f.left.image.at<unsigned char>(9, 9) == 70);
   CHECK(std::abs(f.left.timestamp_ns - f.right.timestamp_ns) <= 10'000'000);
@@ -163,13 +167,11 @@ TEST_CASE("aravis gige: hardware trigger pairs frames by timestamp and not by or
   // the left count runs one ahead of the right one.
   REQUIRE(fire({&left}));
   std::this_thread::sleep_for(100ms);
-  pulse_both();
-  f = grab_ok(source);
+  f = pulse_and_grab();
   CHECK(count_of(f.left.image) == count_of(f.right.image) + 1);
   CHECK(std::abs(f.left.timestamp_ns - f.right.timestamp_ns) <= 10'000'000);
   CHECK(source.counters().unpaired_frames >= 1);
-  pulse_both();
-  f = grab_ok(source);
+  f = pulse_and_grab();
   CHECK(count_of(f.left.image) == count_of(f.right.image) + 1);
   source.close();
 }
