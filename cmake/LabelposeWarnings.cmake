@@ -10,6 +10,11 @@ if(LABELPOSE_WERROR)
     $<$<CXX_COMPILER_ID:GNU>:-Wno-error=array-bounds -Wno-error=stringop-overflow
     -Wno-error=dangling-pointer -Wno-error=restrict>)
 endif()
+# Sanitizer instrumentation changes GCC's inlining so that -Wmaybe-uninitialized fires falsely
+# inside yaml-cpp's headers (GCC's manual warns of this); it stays a warning in those builds.
+if(NOT LABELPOSE_SANITIZE STREQUAL "" AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  target_compile_options(labelpose_build_options INTERFACE -Wno-error=maybe-uninitialized)
+endif()
 if(LABELPOSE_SANITIZE STREQUAL "address")
   target_compile_options(labelpose_build_options INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   target_link_options(labelpose_build_options INTERFACE -fsanitize=address,undefined)
