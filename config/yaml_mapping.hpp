@@ -243,7 +243,9 @@ void read_fields(const Source& src, const YAML::Node& node, const std::string& k
   if (node.IsNull()) return;
   if (!node.IsMap()) detail::fail_expected(src, node, key, "a map");
   for (auto it = node.begin(); it != node.end(); ++it) {
-    const YAML::Node& k = it->first;
+    // A copy, not a reference: the iterator's operator-> returns a temporary proxy, so a
+    // reference to its .first dangles after this line (ASan: stack-use-after-scope).
+    const YAML::Node k = it->first;
     const std::string name = k.IsScalar() ? k.Scalar() : std::string("?");
     const Field<T>* found = nullptr;
     for (const auto& f : table)
