@@ -37,6 +37,7 @@ const FieldTable<DaemonConfig>& top_table() {
       field("diagnostics", &C::diagnostics),
       field("log", &C::log),
       field("server", &C::server),
+      field("http", &C::http),
   };
   return t;
 }
@@ -99,7 +100,9 @@ Result<DaemonConfig> load_config(const std::string& path) {
   if (!in) return Error{path + ": cannot read the configuration file"};
   std::ostringstream text;
   text << in.rdbuf();
-  return parse_config(text.str(), path);
+  auto config = parse_config(text.str(), path);
+  if (config) config->source_text = text.str();
+  return config;
 }
 
 }  // namespace labelpose::config

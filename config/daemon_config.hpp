@@ -33,6 +33,9 @@ struct DaemonConfig {
   DiagnosticsOptions diagnostics;
   LogOptions log;
   ServerOptions server;
+  HttpOptions http;
+  /// The file's text exactly as parsed (load_config), shown read-only on the status page.
+  std::string source_text;
 
   /// Cross-section rules: a calibration is named, recipe numbers are unique and non-zero.
   [[nodiscard]] Status validate() const;

@@ -61,4 +61,21 @@ struct ServerOptions {
   }
 };
 
+/// `http:` — the status page and metrics (server/status_http.hpp). Read-only by design: nothing
+/// served over HTTP changes configuration or calibration.
+struct HttpOptions {
+  bool enabled = true;
+  std::string listen = "127.0.0.1";  ///< this machine only, unless the cell's network needs it
+  int port = 8080;                   ///< 0 = ephemeral (the log line says which)
+  bool allow_trigger = false;        ///< a LOCATE button on the page; the robot owns the cell
+  int threads = 4;                   ///< HTTP worker threads (run at a lower priority)
+
+  [[nodiscard]] Status validate() const {
+    if (listen.empty()) return Status::Fail("http.listen must not be empty");
+    if (port < 0 || port > 65535) return Status::Fail("http.port must be in 0..65535");
+    if (threads < 1 || threads > 64) return Status::Fail("http.threads must be in 1..64");
+    return Status::Ok();
+  }
+};
+
 }  // namespace labelpose::config

@@ -230,4 +230,16 @@ const FieldTable<ServerOptions>& Mapping<ServerOptions>::fields() {
   return t;
 }
 
+const FieldTable<HttpOptions>& Mapping<HttpOptions>::fields() {
+  using H = HttpOptions;
+  static const FieldTable<H> t = {
+      field("enabled", &H::enabled),
+      field("listen", &H::listen),
+      field("port", &H::port, closed(0, 65535)),
+      field("allow_trigger", &H::allow_trigger),
+      field("threads", &H::threads, closed(1, 64)),
+  };
+  return t;
+}
+
 }  // namespace labelpose::config

@@ -136,5 +136,9 @@ template <>
 struct Mapping<ServerOptions> {
   static const FieldTable<ServerOptions>& fields();
 };
+template <>
+struct Mapping<HttpOptions> {
+  static const FieldTable<HttpOptions>& fields();
+};
 
 }  // namespace labelpose::config
