@@ -18,6 +18,7 @@
 #include "pipeline/result_json.hpp"
 #include "server/diagnostics_store.hpp"
 #include "server/results_journal.hpp"
+#include "server/status_http.hpp"
 
 namespace labelpose::server {
 
@@ -118,8 +119,26 @@ std::shared_ptr<const DaemonSettings> Daemon::settings() const {
 
 int Daemon::modbus_port() const { return plc_ ? plc_->bound_port() : 0; }
 
+protocol::PlcServerCounters Daemon::modbus_counters() const {
+  return plc_ ? plc_->counters() : protocol::PlcServerCounters{};
+}
+
+std::vector<std::string> Daemon::recent_log() const {
+  return recent_log_ ? recent_log_->last_formatted() : std::vector<std::string>{};
+}
+
 Status Daemon::start(const config::DaemonConfig& config, const std::string& config_path) {
   spdlog::set_level(spd_level(config.log.level));
+  config_path_ = config_path;
+  started_at_ = Clock::now();
+  if (!recent_log_) {
+    // The status page's "last errors": before any thread of ours logs, so the sink list is
+    // changed while nobody else uses it.
+    recent_log_ = std::make_shared<spdlog::sinks::ringbuffer_sink_mt>(50);
+    recent_log_->set_level(spdlog::level::warn);
+    recent_log_->set_pattern("%Y-%m-%d %H:%M:%S.%e %l %v");
+    spdlog::default_logger()->sinks().push_back(recent_log_);
+  }
   auto built = build_settings(config);
   if (!built) return Status::Fail(built.error());
   {
@@ -152,6 +171,17 @@ Status Daemon::start(const config::DaemonConfig& config, const std::string& conf
   plc_->set_recipe(0);
   if (!camera_ok) plc_->set_camera_error(true);
   spdlog::info("modbus: listening on {}:{}", config.modbus.listen, plc_->bound_port());
+  camera_status_.publish(CameraStatus{source->state(), camera_ok, source->counters()});
+  if (config.http.enabled) {
+    // The status page is for people; the PLC is served whether or not it can listen.
+    http_ = std::make_unique<StatusHttpServer>(config.http, *this);
+    if (Status st = http_->start(); !st) {
+      spdlog::error("{} (the status page is off; the PLC is served)", st.error());
+      http_.reset();
+    } else {
+      spdlog::info("http: status page on http://{}:{}/", config.http.listen, http_->bound_port());
+    }
+  }
 
   int watchdog_enabled = sd_watchdog_enabled(0, &watchdog_usec_);
   if (watchdog_enabled <= 0) watchdog_usec_ = 0;
@@ -208,6 +238,7 @@ void Daemon::stop() {
   // The PLC side first, so nothing new arrives while the threads wind down.
   if (plc_) plc_->stop();
   stopping_ = true;
+  if (http_) http_->stop();  // after Modbus: a LOCATE from the page then ends at once
   capture_queue_.close();
   if (camera_thread_.joinable()) camera_thread_.join();
   job_queue_.close();
@@ -264,11 +295,26 @@ void Daemon::camera_loop(std::unique_ptr<drivers::StereoSource> source) {
     next_probe = Clock::now() + milliseconds(settings()->config.server.reconnect_interval_ms);
   };
 
+  // For the status page: published when something changed (a pointer swap, never a wait).
+  const auto first = camera_status_.latest();
+  CameraStatus shown = first.value ? *first.value : CameraStatus{};
+  auto publish_camera_status = [&] {
+    const CameraStatus now{source->state(), camera_ok, source->counters()};
+    const auto& a = now.counters;
+    const auto& b = shown.counters;
+    if (now.state != shown.state || now.ok != shown.ok || a.pairs != b.pairs ||
+        a.incomplete_frames != b.incomplete_frames || a.timeouts != b.timeouts ||
+        a.reconnects != b.reconnects || a.unpaired_frames != b.unpaired_frames) {
+      shown = now;
+      camera_status_.publish(now);
+    }
+  };
   while (!stopping_) {
     camera_alive_ns_ = now_ns();
     const auto s = settings();
     if (camera_ok && source->state() == drivers::SourceState::kLost)
       mark_lost("source reports lost");
+    publish_camera_status();
 
     if (!camera_ok && (probe_camera_now_.exchange(false) || Clock::now() >= next_probe)) {
       // Recovery: re-open a source that never opened, then prove it with one pair.
@@ -305,6 +351,7 @@ void Daemon::camera_loop(std::unique_ptr<drivers::StereoSource> source) {
         if (err.code != drivers::GrabErrorCode::kIncomplete) mark_lost(job.camera_error);
       }
     }
+    publish_camera_status();
     // Capacity 1 and one request in flight: there is always room.
     if (!job_queue_.try_push(std::move(job))) in_flight_ = false;
   }
@@ -398,6 +445,7 @@ void Daemon::worker_loop() {
     plc_->publish_outcome(out);
 
     // Everything below happens after the PLC has its result: it must not add to cycle_ms.
+    metrics_.record_request(out.status, out.cycle_ms, job->frame ? &result.timing : nullptr);
     const std::string status(protocol::status_name(out.status));
     if (!out.labels.empty()) {
       const auto& c = out.labels[0].centroid_mm;
@@ -447,6 +495,13 @@ void Daemon::worker_loop() {
       auto saved = diagnostics.save(image, out.request_id, status, out.status != PlcStatus::kOk);
       if (!saved) spdlog::warn("{}", saved.error());
     }
+    if (job->frame) {
+      record.left = job->frame->left.image;  // shared: nobody writes a captured image
+      record.right = job->frame->right.image;
+    }
+    record.result = std::move(result);
+    record.settings = s;
+    record.finished = std::chrono::system_clock::now();
     latest_.publish(std::move(record));
   }
 }

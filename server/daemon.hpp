@@ -2,6 +2,8 @@
 // Daemon: labelposed's threads (camera, pipeline worker, Modbus server) and their start/stop.
 #pragma once
 
+#include <spdlog/sinks/ringbuffer_sink.h>
+
 #include <atomic>
 #include <chrono>
 #include <cstdint>
@@ -10,6 +12,7 @@
 #include <optional>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include "config/daemon_config.hpp"
 #include "drivers/stereo_source.hpp"
@@ -17,6 +20,7 @@
 #include "pipeline/stereo_calibration.hpp"
 #include "protocol/plc_server.hpp"
 #include "server/bounded_queue.hpp"
+#include "server/metrics.hpp"
 #include "server/published.hpp"
 
 namespace labelpose::server {
@@ -47,11 +51,25 @@ struct PipelineJob {
 };
 
 /// The last finished request, for anyone who wants it without Modbus (tests, status page).
+/// Published once and never written again: readers on other threads share it as it is.
 struct RequestRecord {
   protocol::LocateOutcome outcome;
   int recipe = 0;
-  std::string message;  ///< pipeline or camera message
+  std::string message;    ///< pipeline or camera message
+  PipelineResult result;  ///< camera frame with pixel corners (what the annotation draws)
+  cv::Mat left, right;    ///< the captured pair (shared, not copied); empty when none
+  std::shared_ptr<const DaemonSettings> settings;  ///< calibration and frame it was made with
+  std::chrono::system_clock::time_point finished;
 };
+
+/// What the camera thread last saw, for the status page and /metrics.
+struct CameraStatus {
+  drivers::SourceState state = drivers::SourceState::kClosed;
+  bool ok = false;  ///< pairs can be grabbed; false while CAMERA_ERROR is served
+  drivers::SourceCounters counters;
+};
+
+class StatusHttpServer;
 
 /// The daemon. Thread context: start/reload/stop from the main thread; the PlcHandler methods
 /// are called on the Modbus thread and only post work.
@@ -76,6 +94,20 @@ class Daemon final : public protocol::PlcHandler {
 
   [[nodiscard]] int modbus_port() const;
   [[nodiscard]] Published<RequestRecord>::Snapshot latest() const { return latest_.latest(); }
+
+  // For the status page (server/status_http.hpp); any thread, each a snapshot.
+  [[nodiscard]] Published<CameraStatus>::Snapshot camera_status() const {
+    return camera_status_.latest();
+  }
+  [[nodiscard]] std::shared_ptr<const DaemonSettings> current_settings() const {
+    return settings();
+  }
+  [[nodiscard]] protocol::PlcServerCounters modbus_counters() const;
+  [[nodiscard]] DaemonMetrics& metrics() { return metrics_; }
+  [[nodiscard]] std::chrono::steady_clock::time_point started_at() const { return started_at_; }
+  [[nodiscard]] const std::string& config_path() const { return config_path_; }
+  /// The last warnings and errors logged, oldest first.
+  [[nodiscard]] std::vector<std::string> recent_log() const;
 
   // PlcHandler (Modbus thread).
   bool on_locate(std::uint16_t request_id) override;
@@ -105,8 +137,14 @@ class Daemon final : public protocol::PlcHandler {
   bool started_ = false;
 
   Published<RequestRecord> latest_;
+  Published<CameraStatus> camera_status_;
+  DaemonMetrics metrics_;
+  std::chrono::steady_clock::time_point started_at_ = std::chrono::steady_clock::now();
+  std::string config_path_;
+  std::shared_ptr<spdlog::sinks::ringbuffer_sink_mt> recent_log_;
   std::thread camera_thread_;
   std::thread worker_thread_;
+  std::unique_ptr<StatusHttpServer> http_;  ///< last: it reads everything above
 };
 
 }  // namespace labelpose::server
