@@ -7,6 +7,7 @@ packages=(
   libopencv-dev libeigen3-dev libaravis-dev aravis-tools libusb-1.0-0-dev
   libmodbus-dev libspdlog-dev libyaml-cpp-dev libsystemd-dev catch2 libcpp-httplib-dev nlohmann-json3-dev
   mbpoll python3-pymodbus iproute2 systemd
+  prometheus-cpp-dev python3-prometheus-client chromium
 )
 missing=()
 for p in "${packages[@]}"; do
