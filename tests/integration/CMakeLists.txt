@@ -5,6 +5,8 @@ add_executable(labelpose_tests_integration ${sources})
 target_link_libraries(labelpose_tests_integration PRIVATE Catch2::Catch2WithMain
                       labelpose_test_support labelpose_pipeline labelpose_protocol
                       PkgConfig::MODBUS ${OpenCV_LIBS})
+# The status page tests fetch over HTTP with the library the daemon serves with (server/).
+target_link_libraries(labelpose_tests_integration PRIVATE PkgConfig::HTTPLIB)
 target_compile_definitions(labelpose_tests_integration PRIVATE
   LABELPOSE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   LABELPOSED_PATH="$<TARGET_FILE:labelposed>"
