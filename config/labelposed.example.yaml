@@ -54,3 +54,9 @@ log:
 server:
   grab_timeout_ms: 2000
   reconnect_interval_ms: 1000
+
+http:                            # status page and /metrics (docs/status_page.md); read-only
+  enabled: true
+  listen: 127.0.0.1              # this machine only; an address on the cell network to share it
+  port: 8080
+  allow_trigger: false           # true: a LOCATE button on the page (the robot owns the cell)
