@@ -6,7 +6,8 @@
 if(TARGET labelpose_test_support)
   foreach(program bench_pipeline render_scenes)
     add_executable(${program} ${program}.cpp)
-    target_link_libraries(${program} PRIVATE labelpose_test_support labelpose_pipeline)
+    target_link_libraries(${program} PRIVATE labelpose_test_support labelpose_pipeline
+                          labelpose_config)
     labelpose_set_options(${program})
   endforeach()
 endif()

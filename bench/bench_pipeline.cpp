@@ -12,6 +12,8 @@
 #include <string>
 #include <vector>
 
+#include "config/pipeline_file.hpp"
+#include "pipeline/label_detector.hpp"
 #include "pipeline/pipeline.hpp"
 #include "tests/support/scene_renderer.hpp"
 #include "tests/support/scene_score.hpp"
@@ -27,6 +29,8 @@ struct Args {
   std::vector<std::string> geometries{"paper", "close"};
   std::vector<std::string> methods{"fast", "paper"};
   bool repeatability = false;
+  bool explain = false;  // print every miss and false positive of the first method
+  std::string config;    // pipeline YAML applied on top of the fast method's defaults
   int crb_scenes = 5;
 };
 
@@ -34,7 +38,8 @@ void usage() {
   std::fprintf(
       stderr,
       "usage: bench_pipeline [--scenes N] [--seed S] [--geometry paper|close|both]\n"
-      "                      [--method fast|paper|both] [--repeatability] [--crb-scenes N]\n");
+      "                      [--method fast|paper|both] [--repeatability] [--crb-scenes N]\n"
+      "                      [--explain] [--config PIPELINE.yaml]\n");
 }
 
 bool parse(int argc, char** argv, Args& a) {
@@ -42,12 +47,13 @@ bool parse(int argc, char** argv, Args& a) {
     const std::string k = argv[i];
     auto value = [&]() -> const char* { return i + 1 < argc ? argv[++i] : nullptr; };
     if (k == "--scenes" || k == "--seed" || k == "--geometry" || k == "--method" ||
-        k == "--crb-scenes") {
+        k == "--crb-scenes" || k == "--config") {
       const char* v = value();
       if (!v) return false;
       const std::string s = v;
       if (k == "--scenes") a.scenes = std::max(1, std::atoi(v));
       if (k == "--crb-scenes") a.crb_scenes = std::max(0, std::atoi(v));
+      if (k == "--config") a.config = s;
       if (k == "--seed") a.seed = std::strtoull(v, nullptr, 10);
       if (k == "--geometry") {
         if (s == "both")
@@ -67,6 +73,8 @@ bool parse(int argc, char** argv, Args& a) {
       }
     } else if (k == "--repeatability") {
       a.repeatability = true;
+    } else if (k == "--explain") {
+      a.explain = true;
     } else {
       return false;
     }
@@ -265,6 +273,66 @@ Repeat repeatability(const std::string& method, const std::vector<Scene>& render
   return rep;
 }
 
+// Why a truth label was missed or a detection is false: size, tilt, cut corner, and whether
+// each image's detector produced a quad at the truth's place (corners within 3 px).
+void explain_scene(int index, const Scene& scene, const PipelineResult& res,
+                   const PipelineOptions& popt) {
+  LabelDetector detector(popt.detection);
+  const LabelDetections ld = detector.detect(scene.left);
+  const LabelDetections rd = detector.detect(scene.right);
+  auto corner_gap = [](const std::array<cv::Point2d, 4>& a, const std::array<cv::Point2d, 4>& b) {
+    double best = 1e9;
+    for (int s = 0; s < 4; ++s) {
+      double worst = 0;
+      for (int k = 0; k < 4; ++k) worst = std::max(worst, cv::norm(a[k] - b[(k + s) % 4]));
+      best = std::min(best, worst);
+    }
+    return best;
+  };
+  auto nearest_quad = [&](const LabelDetections& d, const std::array<cv::Point2d, 4>& truth) {
+    double best = 1e9;
+    for (const auto& q : d.quads) best = std::min(best, corner_gap(q.corners_px, truth));
+    return best;
+  };
+  for (size_t t = 0; t < scene.labels.size(); ++t) {
+    const auto& tl = scene.labels[t];
+    bool found = false;
+    for (const auto& l : res.labels)
+      if (cv::norm(l.centroid_mm - tl.pose.centroid_mm) <= 0.3 * tl.pose.short_side_mm)
+        found = true;
+    if (found || !tl.fully_visible) continue;
+    const cv::Vec3d view = -tl.pose.centroid_mm / cv::norm(tl.pose.centroid_mm);
+    const double tilt = std::acos(std::clamp(view.dot(tl.pose.z_axis), -1.0, 1.0)) * 180 / CV_PI;
+    const double side_px = cv::norm(tl.pose.corners_left_px[1] - tl.pose.corners_left_px[0]);
+    const double side2_px = cv::norm(tl.pose.corners_left_px[3] - tl.pose.corners_left_px[0]);
+    std::printf(
+        "scene %d MISS truth %zu: %.0fx%.0f mm, %.0fx%.0f px, tilt %.0f deg, cut %d, "
+        "quad gap L %.1f px R %.1f px\n",
+        index, t, tl.pose.long_side_mm, tl.pose.short_side_mm, side_px, side2_px, tilt,
+        tl.cut_corner_index, nearest_quad(ld, tl.pose.corners_left_px),
+        nearest_quad(rd, tl.pose.corners_right_px));
+  }
+  for (size_t d = 0; d < res.labels.size(); ++d) {
+    const auto& l = res.labels[d];
+    int best = -1;
+    double best_dist = 1e18;
+    for (size_t t = 0; t < scene.labels.size(); ++t) {
+      const double dist = cv::norm(l.centroid_mm - scene.labels[t].pose.centroid_mm);
+      if (dist < best_dist) best = static_cast<int>(t), best_dist = dist;
+    }
+    const auto& tl = scene.labels[best];
+    const bool tp = best_dist <= 0.3 * tl.pose.short_side_mm && tl.fully_visible;
+    if (tp && best_dist < 3) continue;
+    std::printf(
+        "scene %d %s det %zu: nearest truth %d at %.1f mm (visible %d, cut %d), size %.0fx%.0f "
+        "vs %.0fx%.0f mm, matches %d, cut %d, corner gap L %.1f px\n",
+        index, tp ? "LARGE-ERROR" : "FALSE", d, best, best_dist, tl.fully_visible ? 1 : 0,
+        tl.cut_corner_index, l.long_side_mm, l.short_side_mm, tl.pose.long_side_mm,
+        tl.pose.short_side_mm, l.matches, l.cut_corner ? 1 : 0,
+        corner_gap(l.corners_left_px, tl.pose.corners_left_px));
+  }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -307,6 +375,14 @@ int main(int argc, char** argv) {
     for (const auto& method : args.methods) {
       MethodStats st;
       PipelineOptions popt = method == "paper" ? PipelineOptions::paper() : PipelineOptions{};
+      if (method == "fast" && !args.config.empty()) {
+        auto loaded = config::load_pipeline_file(args.config, popt);
+        if (!loaded.ok()) {
+          std::fprintf(stderr, "bench_pipeline: %s\n", loaded.error().c_str());
+          return 2;
+        }
+        popt = *loaded;
+      }
       auto pipeline = Pipeline::create(scenes[0].calib, popt);
       if (!pipeline.ok()) {
         std::fprintf(stderr, "Pipeline::create(%s): %s\n", method.c_str(),
@@ -314,8 +390,11 @@ int main(int argc, char** argv) {
         return 1;
       }
       (void)pipeline->run(scenes[0].left, scenes[0].right);  // warm-up: allocations, thread pool
-      for (const auto& scene : scenes) {
+      for (size_t si = 0; si < scenes.size(); ++si) {
+        const Scene& scene = scenes[si];
         const PipelineResult res = pipeline->run(scene.left, scene.right);
+        if (args.explain && &method == &args.methods.front())
+          explain_scene(static_cast<int>(si), scene, res, popt);
         if (!res.ok) ++st.failed_runs;
         const SceneScore s = score_scene(scene, res);
         st.truth_visible += s.truth_visible;

@@ -29,6 +29,8 @@ constexpr double kProfileStepPx = 0.25;
 constexpr double kWindowPx = 3.0;
 // Half-width of the centroid window (px): about two blur sigmas of a typical edge.
 constexpr double kCentroidPx = 1.25;
+// An outline peak must reach this fraction of the strongest rising edge in its profile's band.
+constexpr double kOutlinePeakFraction = 0.35;
 
 // Bilinear sample of an 8-bit image; false outside the area where all four neighbours exist.
 bool sample_bilinear(const cv::Mat& gray, double x, double y, double& value) {
@@ -111,7 +113,8 @@ void ideal_to_raw(const std::vector<cv::Point2d>& ideal, const CameraModel& cam,
 
 // Samples profiles across the side a->b (ideal pixels) and fits a line to their edge points.
 EdgeFit fit_edge(const cv::Mat& gray, const CameraModel& cam, const cv::Point2d& a,
-                 const cv::Point2d& b, double half_width_px, const EdgeRefinerOptions& opt) {
+                 const cv::Point2d& b, const cv::Point2d& inside, double half_width_px,
+                 const EdgeRefinerOptions& opt) {
   EdgeFit fit;
   const cv::Point2d ab = b - a;
   const double len = std::hypot(ab.x, ab.y);
@@ -153,19 +156,12 @@ EdgeFit fit_edge(const cv::Mat& gray, const CameraModel& cam, const cv::Point2d&
           (values[k + 2] - values[k]) / (2 * kProfileStepPx);
   }
 
-  // Polarity of the outline (label brighter or darker than the box) from the summed profile, so
-  // texture edges of the other polarity cannot capture a profile.
-  double polarity_sum = 0;
-  for (int p = 0; p < profiles; ++p) {
-    if (!valid[p]) continue;
-    double best = 0;
-    for (int k = 0; k < dsteps; ++k) {
-      const double g = deriv[static_cast<size_t>(p) * dsteps + k];
-      if (std::abs(g) > std::abs(best)) best = g;
-    }
-    polarity_sum += best;
-  }
-  const double polarity = polarity_sum >= 0 ? 1.0 : -1.0;
+  // A label is bright paper on darker cardboard (the detector's contrast test): across its
+  // outline, grey rises toward the inside. Printing inside has far stronger edges of both
+  // polarities (ink on paper), so neither the strongest peak nor the majority polarity can be
+  // trusted: the outline is the OUTERMOST rising edge of substantial strength.
+  const double inward = nrm.dot(inside - a) >= 0 ? 1.0 : -1.0;
+  const double polarity = inward;
 
   std::vector<cv::Point2d> pts;
   std::vector<int> pts_profile;
@@ -173,14 +169,22 @@ EdgeFit fit_edge(const cv::Mat& gray, const CameraModel& cam, const cv::Point2d&
   for (int p = 0; p < profiles; ++p) {
     if (!valid[p]) continue;
     const double* g = &deriv[static_cast<size_t>(p) * dsteps];
-    int kbest = -1;
-    double gbest = opt.min_gradient;
     // Derivative sample k sits at profile offset (k + 1 - half_steps) steps.
     const int k_lo = half_steps - 1 - search_steps, k_hi = half_steps - 1 + search_steps;
-    for (int k = k_lo; k <= k_hi; ++k) {
-      if (polarity * g[k] > gbest) {
-        gbest = polarity * g[k];
+    double gmax = 0;
+    for (int k = k_lo; k <= k_hi; ++k) gmax = std::max(gmax, polarity * g[k]);
+    const double thr = std::max(opt.min_gradient, kOutlinePeakFraction * gmax);
+    int kbest = -1;
+    // From the outside in: k ascending when the inside lies along +nrm.
+    for (int i = 0; i <= k_hi - k_lo; ++i) {
+      const int k = inward > 0 ? k_lo + i : k_hi - i;
+      const double gk = polarity * g[k];
+      if (gk < thr) continue;
+      const double prev = k > 0 ? polarity * g[k - 1] : -1e9;
+      const double next = k + 1 < dsteps ? polarity * g[k + 1] : -1e9;
+      if (gk >= prev && gk >= next) {
         kbest = k;
+        break;
       }
     }
     if (kbest < 0) continue;
@@ -315,13 +319,18 @@ QuadRefinement refine_quad_edges(const cv::Mat& gray, const std::array<cv::Point
     ideal[i] = cv::Point2d(q[0] / q[2], q[1] / q[2]);
   }
 
-  // Two passes: the first searches the whole band, the second re-samples perpendicular to the
-  // fitted lines in a narrow band so the profiles cross the edge squarely.
+  // Three passes: the first searches the whole band (a corner found at reduced resolution next to
+  // dark print can be several pixels off, which tilts the approximate side), the next ones
+  // re-sample perpendicular to the fitted lines in narrower bands so the profiles cross the edge
+  // squarely and print next to the outline drops out.
   std::array<EdgeFit, 4> fits{};
-  const double half_widths[2] = {options.search_px, std::min(options.search_px, 1.5)};
+  const double half_widths[3] = {options.search_px,
+                                 std::min(options.search_px, std::max(1.5, options.search_px / 2)),
+                                 std::min(options.search_px, 1.5)};
   for (const double half : half_widths) {
+    const cv::Point2d centre = 0.25 * (ideal[0] + ideal[1] + ideal[2] + ideal[3]);
     for (int i = 0; i < 4; ++i) {
-      fits[i] = fit_edge(gray, cam, ideal[i], ideal[(i + 1) % 4], half, options);
+      fits[i] = fit_edge(gray, cam, ideal[i], ideal[(i + 1) % 4], centre, half, options);
       if (!fits[i].ok) {
         out.message = "edge refiner: too few edge points on side " + std::to_string(i);
         return out;

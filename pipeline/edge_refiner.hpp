@@ -25,7 +25,7 @@ struct EdgeRefinerOptions {
   /// Minimum inlier edge points per side; fewer fail the refinement.
   int min_points_per_edge = 8;
   /// Refined corners farther than this from the input corners fail the refinement (px).
-  double max_corner_shift_px = 4.0;
+  double max_corner_shift_px = 8.0;
   [[nodiscard]] Status validate() const;
 };
 

@@ -33,7 +33,7 @@ constexpr double kMaxCornerCos = 0.3;
 // Rejecting labels whose corners disagree between the images (an occlusion test) cost far more
 // recall than it gained precision on the benchmark scenes: inconsistent corners are left out of
 // the plane instead (see docs/pipeline.md, known problems).
-constexpr bool kRejectInconsistentCorners = false;
+constexpr bool kRejectInconsistentCorners = true;
 
 // A quad after full-resolution refinement, with its corners in normalised coordinates.
 struct RefinedQuad {
@@ -71,6 +71,40 @@ Result<cv::Mat> to_gray(const cv::Mat& img, const char* which) {
   return g;
 }
 
+// The four corners of one image carried into the other through `plane` (left camera frame):
+// distorted pixels of the other camera. False when a ray misses the plane.
+bool transfer_corners(const StereoCalibration& c, const Plane& plane,
+                      const std::array<cv::Point2d, 4>& normalised, bool left_to_right,
+                      std::array<cv::Point2d, 4>& out_px) {
+  std::vector<cv::Point3d> pts;
+  const cv::Matx33d Rt = c.R.t();
+  for (const auto& n : normalised) {
+    const cv::Vec3d r(n.x, n.y, 1.0);
+    cv::Vec3d X;
+    if (left_to_right) {
+      const double den = plane.normal.dot(r);
+      if (std::abs(den) < 1e-9) return false;
+      const double t = -plane.offset_mm / den;
+      if (!(t > 0)) return false;
+      X = c.R * (r * t) + c.T;  // in the right camera frame
+    } else {
+      const cv::Vec3d nr = Rt.t() * plane.normal;  // the normal in the right frame
+      const double den = nr.dot(r);
+      if (std::abs(den) < 1e-9) return false;
+      // n . R^T (t r - T) + offset = 0
+      const double t = (plane.normal.dot(Rt * c.T) - plane.offset_mm) / den;
+      if (!(t > 0)) return false;
+      X = Rt * (r * t - c.T);  // in the left camera frame
+    }
+    pts.emplace_back(X[0], X[1], X[2]);
+  }
+  std::vector<cv::Point2d> px;
+  cv::projectPoints(pts, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), left_to_right ? c.M2 : c.M1,
+                    left_to_right ? c.D2 : c.D1, px);
+  for (int k = 0; k < 4; ++k) out_px[k] = px[k];
+  return true;
+}
+
 }  // namespace
 
 struct Pipeline::Impl {
@@ -86,7 +120,7 @@ struct Pipeline::Impl {
 
   PipelineResult run(const cv::Mat& left_in, const cv::Mat& right_in);
   std::vector<RefinedQuad> refine(const cv::Mat& gray, const LabelDetections& det, bool left);
-  bool reconstruct(const cv::Mat& lg, const cv::Mat& rg, const RefinedQuad& lq,
+  bool reconstruct(const cv::Mat& lg, const cv::Mat& rg, const RefinedQuad& lq_in,
                    const RefinedQuad& rq, const LabelPair& pair, LabelPose& pose,
                    double& refine_ms) const;
 };
@@ -125,10 +159,11 @@ std::vector<RefinedQuad> Pipeline::Impl::refine(const cv::Mat& gray, const Label
   return out;
 }
 
-bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const RefinedQuad& lq,
+bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const RefinedQuad& lq_in,
                                  const RefinedQuad& rq, const LabelPair& pair, LabelPose& pose,
                                  double& refine_ms) const {
   const auto& o = options;
+  RefinedQuad lq = lq_in;  // its corners may be re-found below
   const bool fast = o.method == PipelineMethod::fast;
   std::vector<cv::Vec3d> pts;
   pts.reserve(pair.matches.size());
@@ -191,6 +226,47 @@ bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const Ref
     auto to_pixels = [](const cv::Matx33d& M, const cv::Point2d& n) {
       return cv::Point2d(M(0, 0) * n.x + M(0, 1) * n.y + M(0, 2), M(1, 1) * n.y + M(1, 2));
     };
+    auto count_bad = [&]() {
+      int n = 0;
+      for (int k = 0; k < 4; ++k) {
+        const cv::Point2d l_px = to_pixels(calib.M1, lq.normalised[k]);
+        const cv::Point2d r_px = to_pixels(calib.M2, right_norm[k]);
+        n += epipolar_error_px(F, l_px, r_px) > o.reconstruction.max_corner_transfer_px ? 1 : 0;
+      }
+      return n;
+    };
+    // Two or more inconsistent corner pairs: the outline found in one image is not the one found
+    // in the other (the label in one, its box or a piece of it in the other). Carry each outline
+    // through the feature plane into the other image and look for it there with the edge
+    // refiner; keep whichever pairing becomes consistent.
+    if (count_bad() >= 2 && o.refine.edges) {
+      std::array<cv::Point2d, 4> guess{};
+      bool fixed = false;
+      if (transfer_corners(calib, plane, lq.normalised, true, guess)) {
+        const QuadRefinement q = refine_quad_edges(rg, guess, calib.M2, calib.D2, edge_options);
+        if (q.ok) {
+          const auto old_px = right_px;
+          const auto old_norm = right_norm;
+          right_px = q.corners_px;
+          right_norm = q.corners_normalised;
+          fixed = count_bad() < 2;
+          if (!fixed) {
+            right_px = old_px;
+            right_norm = old_norm;
+          }
+        }
+      }
+      if (!fixed && transfer_corners(calib, plane, right_norm, false, guess)) {
+        const QuadRefinement q = refine_quad_edges(lg, guess, calib.M1, calib.D1, edge_options);
+        if (q.ok) {
+          const RefinedQuad old = lq;
+          lq.quad.corners_px = q.corners_px;
+          lq.normalised = q.corners_normalised;
+          lq.quad.cut_corner = rq.quad.cut_corner;
+          if (count_bad() >= 2) lq = old;
+        }
+      }
+    }
     // One inconsistent pair is usually one corner badly localised in one image (weak edge, print
     // near the corner); two or more mean the outline is not the label's (occlusion).
     std::vector<cv::Vec3d> Xc;

@@ -43,7 +43,7 @@ struct DetectionOptions {
   double min_side_px = 12;    ///< shortest quad side accepted, full-resolution px
   double min_contrast = 25;   ///< label interior minus surrounding ring, grey levels
   double min_solidity = 0.8;  ///< region outline area / polygon area (occlusion notches)
-  double cut_corner_max_fraction = 0.45;  ///< chamfer length / shorter adjacent side, at most
+  double cut_corner_max_fraction = 0.75;  ///< chamfer length / shorter adjacent side, at most
   double corner_window_px = 5;            ///< cornerSubPix half window when the edge refiner is off
   Status validate() const;
 };

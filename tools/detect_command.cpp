@@ -1,19 +1,13 @@
 // SPDX-License-Identifier: Apache-2.0
 // `labelpose detect`: run the pose pipeline on one stereo pair from files.
 
-// g++ 12 reports a false dangling-pointer in yaml-cpp 0.7's Node::Type() once the config
-// module's read_fields<PipelineOptions> is inlined here (a known GCC 12 false positive).
-#pragma GCC diagnostic ignored "-Wdangling-pointer"
-#include <yaml-cpp/yaml.h>
-
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <opencv2/imgcodecs.hpp>
 #include <string>
 
-#include "config/option_mappings.hpp"
-#include "config/yaml_mapping.hpp"
+#include "config/pipeline_file.hpp"
 #include "pipeline/annotate.hpp"
 #include "pipeline/pipeline.hpp"
 #include "pipeline/result_json.hpp"
@@ -34,28 +28,6 @@ constexpr const char* kUsage =
 int fail(const std::string& message) {
   std::fprintf(stderr, "labelpose detect: %s\n", message.c_str());
   return 2;
-}
-
-// Reads the `pipeline:` section (or a file that is only that section's content) through the
-// config module's field tables, so the keys and messages are the daemon's.
-Result<PipelineOptions> load_pipeline_options(const std::string& path, PipelineOptions base) {
-  if (!std::filesystem::is_regular_file(path)) return Error{path + ": no such file"};
-  try {
-    const YAML::Node root = YAML::LoadFile(path);
-    const config::Source src{path};
-    YAML::Node section = root;
-    if (root.IsMap()) {
-      const std::string key = "pipeline";
-      if (const YAML::Node p = root[key]; p.IsDefined()) section = p;
-    }
-    if (!section.IsNull()) config::decode(src, section, "pipeline", base);
-  } catch (const config::ConfigError& e) {
-    return Error{e.what()};
-  } catch (const YAML::Exception& e) {
-    return Error{path + ": " + e.what()};
-  }
-  if (auto st = base.validate(); !st) return Error{path + ": " + st.error()};
-  return base;
 }
 
 cv::Mat read_image(const std::string& path, const char* which, std::string& error) {
@@ -135,7 +107,7 @@ int detect_command(const Args& args) {
     if (*m == PipelineMethod::paper) options = PipelineOptions::paper();
   }
   if (!config_path.empty()) {
-    auto loaded = load_pipeline_options(config_path, options);
+    auto loaded = config::load_pipeline_file(config_path, options);
     if (!loaded) return fail(loaded.error());
     options = *loaded;
     // --method wins over the file: it is the explicit shortcut on this command line.
