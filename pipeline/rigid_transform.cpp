@@ -88,13 +88,14 @@ Status save_robot_from_cam(const RigidTransform& robot_from_cam, const HandEyeRe
   return Status::Ok();
 }
 
-Result<RigidTransform> load_robot_from_cam(const std::string& path) {
-  if (!std::filesystem::is_regular_file(path)) {
-    return Error{path + ": robot_from_cam file not found or not a regular file"};
-  }
+namespace {
+
+/// `source` is a file name, or the text itself with FileStorage::MEMORY; `path` names it.
+Result<RigidTransform> read_robot_from_cam(const std::string& source, int flags,
+                                           const std::string& path) {
   cv::Mat m;
   try {
-    cv::FileStorage fs(path, cv::FileStorage::READ);
+    cv::FileStorage fs(source, cv::FileStorage::READ | flags);
     if (!fs.isOpened()) return Error{path + ": not an OpenCV FileStorage YAML/XML file"};
     cv::FileNode n = fs["robot_from_cam"];
     if (n.empty()) return Error{path + ": missing key 'robot_from_cam'"};
@@ -115,6 +116,20 @@ Result<RigidTransform> load_robot_from_cam(const std::string& path) {
   auto t = rigid_transform_from_matrix(cv::Matx44d(m.reshape(1, 4)));
   if (!t) return Error{path + ": robot_from_cam: " + t.error()};
   return t;
+}
+
+}  // namespace
+
+Result<RigidTransform> load_robot_from_cam(const std::string& path) {
+  if (!std::filesystem::is_regular_file(path)) {
+    return Error{path + ": robot_from_cam file not found or not a regular file"};
+  }
+  return read_robot_from_cam(path, 0, path);
+}
+
+Result<RigidTransform> parse_robot_from_cam(const std::string& text, const std::string& name) {
+  if (text.empty()) return Error{name + ": empty robot_from_cam text"};
+  return read_robot_from_cam(text, cv::FileStorage::MEMORY, name);
 }
 
 }  // namespace labelpose

@@ -55,5 +55,7 @@ Status save_robot_from_cam(const RigidTransform& robot_from_cam, const HandEyeRe
 /// Reads the file save_robot_from_cam writes (only `robot_from_cam` is required). Errors name
 /// the file and the key.
 Result<RigidTransform> load_robot_from_cam(const std::string& path);
+/// The same for the file's text; `name` is used in messages.
+Result<RigidTransform> parse_robot_from_cam(const std::string& text, const std::string& name);
 
 }  // namespace labelpose

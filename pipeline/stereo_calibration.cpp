@@ -76,13 +76,15 @@ Status check_image_size(const StereoCalibration& c, int width, int height) {
   return Status::Ok();
 }
 
-Result<StereoCalibration> load_stereo_calibration(const std::string& path) {
-  if (!std::filesystem::is_regular_file(path)) {
-    return Error{path + ": calibration file not found or not a regular file"};
-  }
+namespace {
+
+/// Reads and validates a calibration from `source` (a file name, or the text itself with
+/// FileStorage::MEMORY); `path` names it in messages.
+Result<StereoCalibration> read_calibration(const std::string& source, int flags,
+                                           const std::string& path) {
   StereoCalibration c;
   try {
-    cv::FileStorage fs(path, cv::FileStorage::READ);
+    cv::FileStorage fs(source, cv::FileStorage::READ | flags);
     if (!fs.isOpened()) return Error{path + ": not an OpenCV FileStorage YAML/XML file"};
     auto read_mat = [&](const char* key, int rows, int cols, cv::Mat& out) -> Status {
       cv::FileNode n = fs[key];
@@ -126,6 +128,21 @@ Result<StereoCalibration> load_stereo_calibration(const std::string& path) {
   }
   if (auto s = validate(c); !s) return Error{path + ": " + s.error()};
   return c;
+}
+
+}  // namespace
+
+Result<StereoCalibration> load_stereo_calibration(const std::string& path) {
+  if (!std::filesystem::is_regular_file(path)) {
+    return Error{path + ": calibration file not found or not a regular file"};
+  }
+  return read_calibration(path, 0, path);
+}
+
+Result<StereoCalibration> parse_stereo_calibration(const std::string& text,
+                                                   const std::string& name) {
+  if (text.empty()) return Error{name + ": empty calibration text"};
+  return read_calibration(text, cv::FileStorage::MEMORY, name);
 }
 
 Status save_stereo_calibration(const StereoCalibration& c, const std::string& path) {

@@ -41,6 +41,9 @@ Status check_image_size(const StereoCalibration& calib, int width, int height);
 
 /// Reads an OpenCV FileStorage YAML/XML file; validates it. Errors name the file and key.
 Result<StereoCalibration> load_stereo_calibration(const std::string& path);
+/// The same for the file's text (e.g. from a fuzzer or a test); `name` is used in messages.
+Result<StereoCalibration> parse_stereo_calibration(const std::string& text,
+                                                   const std::string& name);
 
 /// Writes the calibration in the same format load_stereo_calibration reads.
 Status save_stereo_calibration(const StereoCalibration& calib, const std::string& path);

@@ -1,11 +1,9 @@
 // SPDX-License-Identifier: Apache-2.0
 // `labelpose handeye`: robot_from_cam for the eye-to-hand rig from board pairs and robot poses.
-#include <yaml-cpp/yaml.h>
-
 #include <cstdio>
-#include <filesystem>
 #include <string>
 
+#include "config/robot_poses.hpp"
 #include "pipeline/calib_check.hpp"
 #include "pipeline/calib_pairs.hpp"
 #include "pipeline/hand_eye.hpp"
@@ -29,98 +27,6 @@ constexpr const char* kUsage =
 int fail(const std::string& message) {
   std::fprintf(stderr, "labelpose handeye: %s\n", message.c_str());
   return 2;
-}
-
-std::string where(const std::string& path, const YAML::Node& n) {
-  return path + ":" + std::to_string(n.Mark().line + 1);
-}
-
-double number(const std::string& path, const YAML::Node& map, const char* key) {
-  const YAML::Node v = map[key];
-  if (!v) throw std::runtime_error(where(path, map) + ": pose lacks key '" + key + "'");
-  try {
-    return v.as<double>();
-  } catch (const YAML::Exception&) {
-    throw std::runtime_error(where(path, v) + ": " + key + ": expected a number");
-  }
-}
-
-// Reads robot_from_flange poses. Throws std::runtime_error naming file, line and key; this is
-// configuration loading, where the project uses exceptions.
-std::vector<RigidTransform> load_poses(const std::string& path) {
-  if (!std::filesystem::is_regular_file(path)) throw std::runtime_error(path + ": not found");
-  YAML::Node root;
-  try {
-    root = YAML::LoadFile(path);
-  } catch (const YAML::Exception& e) {
-    throw std::runtime_error(path + ":" + std::to_string(e.mark.line + 1) + ": " + e.msg);
-  }
-  if (!root.IsMap()) throw std::runtime_error(path + ": expected a map with convention and poses");
-  const YAML::Node conv = root["convention"];
-  if (!conv) throw std::runtime_error(path + ": missing key 'convention'");
-  const std::string conv_name = conv.as<std::string>();
-  const bool matrix_only = conv_name == "matrix";
-  RotationConvention convention = RotationConvention::kKukaABC;
-  if (!matrix_only) {
-    auto c = parse_rotation_convention(conv_name);
-    if (!c)
-      throw std::runtime_error(where(path, conv) + ": convention: " + c.error() + " or matrix");
-    convention = *c;
-  }
-  if (root["units"] && root["units"].as<std::string>() != "mm") {
-    throw std::runtime_error(where(path, root["units"]) + ": units: only mm is supported");
-  }
-  const YAML::Node poses = root["poses"];
-  if (!poses || !poses.IsSequence() || poses.size() == 0) {
-    throw std::runtime_error(path + ": 'poses' must be a non-empty list");
-  }
-  const char* keys[4] = {};
-  switch (convention) {
-    case RotationConvention::kKukaABC:
-      keys[0] = "a", keys[1] = "b", keys[2] = "c";
-      break;
-    case RotationConvention::kFanucWPR:
-      keys[0] = "w", keys[1] = "p", keys[2] = "r";
-      break;
-    case RotationConvention::kQuaternion:
-      keys[0] = "qw", keys[1] = "qx", keys[2] = "qy", keys[3] = "qz";
-      break;
-    case RotationConvention::kRotationVector:
-      keys[0] = "rx", keys[1] = "ry", keys[2] = "rz";
-      break;
-  }
-  std::vector<RigidTransform> out;
-  for (const YAML::Node& p : poses) {
-    if (!p.IsMap()) throw std::runtime_error(where(path, p) + ": a pose must be a map");
-    if (const YAML::Node m = p["matrix"]) {
-      if (!m.IsSequence() || m.size() != 16) {
-        throw std::runtime_error(where(path, m) + ": matrix: expected 16 numbers (row-major 4x4)");
-      }
-      cv::Matx44d h;
-      for (int i = 0; i < 16; ++i) {
-        try {
-          h.val[i] = m[static_cast<size_t>(i)].as<double>();
-        } catch (const YAML::Exception&) {
-          throw std::runtime_error(where(path, m) + ": matrix: element " + std::to_string(i) +
-                                   " is not a number");
-        }
-      }
-      auto t = rigid_transform_from_matrix(h);
-      if (!t) throw std::runtime_error(where(path, m) + ": matrix: " + t.error());
-      out.push_back(*t);
-      continue;
-    }
-    if (matrix_only) throw std::runtime_error(where(path, p) + ": pose lacks key 'matrix'");
-    RigidTransform t;
-    t.t_mm = {number(path, p, "x"), number(path, p, "y"), number(path, p, "z")};
-    std::vector<double> values;
-    for (int i = 0; i < value_count(convention); ++i) values.push_back(number(path, p, keys[i]));
-    auto R = convention_to_rotation(values, convention);
-    if (!R) throw std::runtime_error(where(path, p) + ": " + R.error());
-    t.R = *R;
-    out.push_back(t);
-  }
-  return out;
 }
 
 }  // namespace
@@ -190,12 +96,9 @@ int handeye_command(const Args& args) {
   if (auto s = board.validate(); !s) return fail(s.error());
   auto calib = load_stereo_calibration(calib_path);
   if (!calib) return fail(calib.error());
-  std::vector<RigidTransform> poses;
-  try {
-    poses = load_poses(poses_path);
-  } catch (const std::exception& e) {
-    return fail(e.what());
-  }
+  auto loaded_poses = config::load_robot_poses(poses_path);
+  if (!loaded_poses) return fail(loaded_poses.error());
+  const std::vector<RigidTransform>& poses = *loaded_poses;
 
   auto pairs =
       find_board_pairs(left_glob, right_glob, *size, {}, [](int i, int n, const BoardPair& p) {
