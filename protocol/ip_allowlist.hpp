@@ -32,6 +32,11 @@ class ClientPolicy {
   static Result<ClientPolicy> make(const std::vector<std::string>& allow,
                                    const std::vector<std::string>& readonly_allow);
   [[nodiscard]] ClientAccess classify(std::uint32_t address_host_order) const;
+  /// A peer no list can name (a native IPv6 client of a "::" listener; the lists are IPv4):
+  /// read-write when `allow` is empty (any address may connect), else refused.
+  [[nodiscard]] ClientAccess classify_unlisted() const {
+    return allow_.empty() ? ClientAccess::kReadWrite : ClientAccess::kRefused;
+  }
 
  private:
   std::vector<Ipv4Block> allow_;

@@ -2,6 +2,9 @@
 // ModbusOptions::validate.
 #include "protocol/modbus_options.hpp"
 
+#include <arpa/inet.h>
+#include <netinet/in.h>
+
 #include <cstdint>
 
 #include "protocol/ip_allowlist.hpp"
@@ -9,10 +12,13 @@
 namespace labelpose::protocol {
 
 Status ModbusOptions::validate() const {
+  in6_addr address6{};
   std::uint32_t address = 0;
-  if (!parse_ipv4(listen, address))
-    return Status::Fail("modbus.listen must be an IPv4 address such as 0.0.0.0, not '" + listen +
-                        "'");
+  if (!parse_ipv4(listen, address) && inet_pton(AF_INET6, listen.c_str(), &address6) != 1)
+    return Status::Fail(
+        "modbus.listen must be an IPv4 or IPv6 address such as 0.0.0.0 or :: (every interface), "
+        "not '" +
+        listen + "'");
   if (port < 0 || port > 65535)
     return Status::Fail("modbus.port must be 0..65535, not " + std::to_string(port));
   if (max_clients < 1 || max_clients > 1000)

@@ -138,35 +138,54 @@ void PlcProtocol::after_write(std::uint16_t first, std::uint16_t count) {
   const std::uint16_t id = registers_[reg::kRequestId];
   if (id == 0 || id == last_request_id_) return;
   last_request_id_ = id;
-  run_command(id);
+  if (!run_command(id)) report_answered(id);
 }
 
-void PlcProtocol::run_command(std::uint16_t id) {
+void PlcProtocol::report_answered(std::uint16_t id) const {
+  AnsweredRequest a;
+  a.request_id = id;
+  a.command = registers_[reg::kCommand];
+  a.argument = registers_[reg::kArgument];
+  a.status = static_cast<PlcStatus>(registers_[reg::kStatus]);
+  a.label_count = registers_[reg::kLabelCount];
+  a.result_index = registers_[reg::kResultIndex];
+  a.frame_seq = decode_u32(&registers_[reg::kFrameSeq], options_.word_order);
+  a.cycle_ms = decode_u32(&registers_[reg::kCycleMs], options_.word_order);
+  if (a.command == static_cast<std::uint16_t>(Command::kSelect) && a.status == PlcStatus::kOk &&
+      a.result_index < labels_.size())
+    a.label = labels_[a.result_index];
+  handler_.on_answered(a);
+}
+
+bool PlcProtocol::run_command(std::uint16_t id) {
   ++commands_;
   const std::uint16_t command = registers_[reg::kCommand];
   const std::uint16_t argument = registers_[reg::kArgument];
+  // Every branch but an accepted LOCATE ends the request here (false: answered by us).
+  auto answer = [&](PlcStatus status) {
+    finish_without_result(id, status);
+    return false;
+  };
   switch (command) {
     case static_cast<std::uint16_t>(Command::kLocate):
-      if (running_id_ != 0) return finish_without_result(id, PlcStatus::kBusy);
+      if (running_id_ != 0) return answer(PlcStatus::kBusy);
       if (camera_error_) {
         labels_.clear();
-        return finish_without_result(id, PlcStatus::kCameraError);
+        return answer(PlcStatus::kCameraError);
       }
-      if (!handler_.on_locate(id)) return finish_without_result(id, PlcStatus::kBusy);
+      if (!handler_.on_locate(id)) return answer(PlcStatus::kBusy);
       // Accepted: ack now, done_id (and the block) stay those of the previous request until the
       // outcome arrives, so the old result never shows under the new id.
       labels_.clear();
       running_id_ = id;
       registers_[reg::kAckId] = id;
       update_flags();
-      return;
+      return true;
     case static_cast<std::uint16_t>(Command::kSelect):
-      if (running_id_ != 0) return finish_without_result(id, PlcStatus::kBusy);
-      if (argument >= labels_.size()) {
-        finish_without_result(id, PlcStatus::kBadIndex);
-        return;
-      }
-      return publish_label(id, PlcStatus::kOk, argument);
+      if (running_id_ != 0) return answer(PlcStatus::kBusy);
+      if (argument >= labels_.size()) return answer(PlcStatus::kBadIndex);
+      publish_label(id, PlcStatus::kOk, argument);
+      return false;
     case static_cast<std::uint16_t>(Command::kReset):
       // RESET also abandons a LOCATE that never finished, so the PLC can always recover; its
       // late outcome is then dropped.
@@ -174,15 +193,15 @@ void PlcProtocol::run_command(std::uint16_t id) {
       running_id_ = 0;
       labels_.clear();
       update_flags();
-      return finish_without_result(id, camera_error_ ? PlcStatus::kCameraError : PlcStatus::kOk);
+      return answer(camera_error_ ? PlcStatus::kCameraError : PlcStatus::kOk);
     case static_cast<std::uint16_t>(Command::kRecipe):
-      if (running_id_ != 0) return finish_without_result(id, PlcStatus::kBusy);
+      if (running_id_ != 0) return answer(PlcStatus::kBusy);
       labels_.clear();
-      if (!handler_.on_recipe(argument)) return finish_without_result(id, PlcStatus::kBadIndex);
+      if (!handler_.on_recipe(argument)) return answer(PlcStatus::kBadIndex);
       registers_[reg::kRecipe] = argument;
-      return finish_without_result(id, PlcStatus::kOk);
+      return answer(PlcStatus::kOk);
     default:
-      return finish_without_result(id, PlcStatus::kBadCommand);
+      return answer(PlcStatus::kBadCommand);
   }
 }
 
@@ -256,6 +275,46 @@ void PlcProtocol::set_camera_error(bool camera_error) {
 
 void PlcProtocol::set_recipe(std::uint16_t recipe_number) {
   registers_[reg::kRecipe] = recipe_number;
+}
+
+void PlcProtocol::reconfigure(const ModbusOptions& options) {
+  const ModbusOptions old = options_;
+  options_ = options;
+  auto f32_slots = [](auto&& each) {
+    for (std::uint16_t a = reg::kResultBlock; a < reg::kMatches; a += 2) each(a);
+    for (std::uint16_t a = reg::kLongSide; a < reg::kCapturedId; a += 2) each(a);
+    for (std::uint16_t a = reg::kQuaternion; a < reg::kResultBlockEnd; a += 2) each(a);
+  };
+  if (old.word_order != options_.word_order) {
+    // The two orders are each other's word swap; bytes inside a register never change.
+    auto swap_words = [&](std::uint16_t a) { std::swap(registers_[a], registers_[a + 1]); };
+    swap_words(reg::kFrameSeq);
+    swap_words(reg::kCycleMs);
+    f32_slots(swap_words);
+  }
+  if (old.rotation != options_.rotation) {
+    bool empty = true;
+    f32_slots(
+        [&](std::uint16_t a) { empty = empty && registers_[a] == 0 && registers_[a + 1] == 0; });
+    if (!empty) {
+      // Recomputed from the axes in the block, so it holds whatever label is published.
+      auto vec = [&](std::uint16_t a) {
+        return cv::Vec3d(decode_f32(&registers_[a], options_.word_order),
+                         decode_f32(&registers_[a + 2], options_.word_order),
+                         decode_f32(&registers_[a + 4], options_.word_order));
+      };
+      LabelPose label;
+      label.centroid_mm = vec(reg::kCentroid);
+      label.x_axis = vec(reg::kXAxis);
+      label.y_axis = vec(reg::kYAxis);
+      label.z_axis = vec(reg::kZAxis);
+      label.score = decode_f32(&registers_[reg::kScore], options_.word_order);
+      label.matches = registers_[reg::kMatches];
+      label.long_side_mm = decode_f32(&registers_[reg::kLongSide], options_.word_order);
+      label.short_side_mm = decode_f32(&registers_[reg::kShortSide], options_.word_order);
+      write_label_block(registers_, &label, options_.word_order, options_.rotation);
+    }
+  }
 }
 
 void PlcProtocol::update_flags() {

@@ -58,6 +58,9 @@ class PlcProtocol {
   void apply_captured(std::uint16_t request_id);
   void set_camera_error(bool camera_error);
   void set_recipe(std::uint16_t recipe_number);
+  /// New options (a reload): the published values are re-encoded when word_order or rotation
+  /// changed, so the block keeps meaning what it meant; the rest applies to the next request.
+  void reconfigure(const ModbusOptions& options);
 
   /// The register image, addresses 0..157; libmodbus reads replies straight from it.
   [[nodiscard]] std::span<std::uint16_t, reg::kMapSize> registers() { return registers_; }
@@ -72,7 +75,10 @@ class PlcProtocol {
  private:
   RequestVerdict refuse_write(std::uint8_t code);
   void after_write(std::uint16_t first, std::uint16_t count);
-  void run_command(std::uint16_t request_id);
+  /// True when the handler accepted a LOCATE (its outcome is the daemon's to report).
+  bool run_command(std::uint16_t request_id);
+  /// Tells the handler what the PLC now sees for a request answered here.
+  void report_answered(std::uint16_t request_id) const;
   /// Ends a request that carries no label: block cleared, then done_id last.
   void finish_without_result(std::uint16_t request_id, PlcStatus status);
   void publish_label(std::uint16_t request_id, PlcStatus status, std::size_t index);

@@ -5,6 +5,7 @@
 #include <atomic>
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <vector>
 
 #include "pipeline/label_pose.hpp"
@@ -13,6 +14,21 @@
 #include "protocol/register_map.hpp"
 
 namespace labelpose::protocol {
+
+/// A request the protocol answered by itself: every command but a LOCATE the handler accepted
+/// (whose outcome the daemon publishes). Read back from the register image once done_id is set,
+/// so it is exactly what the PLC sees.
+struct AnsweredRequest {
+  std::uint16_t request_id = 0;
+  std::uint16_t command = 0;  ///< register 0 as written (not necessarily a Command)
+  std::uint16_t argument = 0;
+  PlcStatus status = PlcStatus::kOk;
+  std::uint16_t label_count = 0;
+  std::uint16_t result_index = 0;
+  std::uint32_t frame_seq = 0;     ///< SELECT: the pair its label came from; else 0
+  std::uint32_t cycle_ms = 0;      ///< SELECT: that LOCATE's cycle time; else 0
+  std::optional<LabelPose> label;  ///< SELECT answered OK: the label now in the result block
+};
 
 /// What the server asks of the daemon. Called on the Modbus thread, between two requests: each
 /// call must return quickly (hand the work to another thread) because every client waits.
@@ -27,6 +43,10 @@ class PlcHandler {
   virtual bool on_recipe(std::uint16_t recipe_number) = 0;
   /// RESET: the PLC asks to clear an error state.
   virtual void on_reset() = 0;
+  /// Once per new request_id that the protocol answered itself (BUSY, CAMERA_ERROR, SELECT,
+  /// RESET, RECIPE, BAD_COMMAND, ...), after its done_id is in place: for the request log and
+  /// the journal. The default records nothing.
+  virtual void on_answered(const AnsweredRequest& /*answered*/) {}
 };
 
 /// What the daemon publishes when a LOCATE finishes.
@@ -67,6 +87,13 @@ class PlcServer {
   Status start();
   /// Stops the Modbus thread and closes every connection; returns within ~100 ms. Idempotent.
   void stop();
+  /// Applies new options to the running server without losing the register image: a new
+  /// listen/port binds the new socket (and closes the old one and every connection made to it),
+  /// a new allowlist re-checks the open connections, a new word order or rotation convention
+  /// re-encodes the published block; max_clients, idle_timeout_s and unit_id apply to what comes
+  /// next. On error (invalid options, address in use) nothing changes. Waits (at most ~5 s) until
+  /// the Modbus thread applied it. Call from the thread that called start().
+  Status reconfigure(const ModbusOptions& options);
   /// The TCP port actually bound (useful with port 0); 0 before start().
   [[nodiscard]] int bound_port() const;
 

@@ -101,7 +101,7 @@ TEST_CASE("LOCATE: ack at once, block and done_id only with the outcome", "[prot
   CHECK(rig.r(reg::kLabelCount) == 3);
 }
 
-TEST_CASE("the same request_id again does nothing; 0 never runs", "[protocol]") {
+TEST_CASE("the same request_id again does nothing, 0 never runs", "[protocol]") {
   Rig rig;
   rig.send(fc16(0, {5, 0, 9}));  // BAD_COMMAND, done at once
   CHECK(rig.r(reg::kDoneId) == 9);
@@ -123,7 +123,7 @@ TEST_CASE("the same request_id again does nothing; 0 never runs", "[protocol]") 
   CHECK(rig.daemon.wait_locate() == std::optional<std::uint16_t>(10));
 }
 
-TEST_CASE("LOCATE while busy is BUSY on its ack; the running one still completes", "[protocol]") {
+TEST_CASE("LOCATE while busy is BUSY on its ack, the running one still completes", "[protocol]") {
   Rig rig;
   rig.send(fc16(0, {1, 0, 1}));
   REQUIRE(rig.protocol.apply_outcome(outcome(1, 2)));
@@ -153,7 +153,7 @@ TEST_CASE("the handler refusing a LOCATE answers BUSY", "[protocol]") {
   CHECK(rig.protocol.running_request() == 0);
 }
 
-TEST_CASE("SELECT pages the last LOCATE; a bad index is BAD_INDEX", "[protocol]") {
+TEST_CASE("SELECT pages the last LOCATE, a bad index is BAD_INDEX", "[protocol]") {
   Rig rig;
   rig.send(fc16(0, {2, 0, 1}));  // nothing located yet
   CHECK(rig.r(reg::kStatus) == static_cast<std::uint16_t>(PlcStatus::kBadIndex));

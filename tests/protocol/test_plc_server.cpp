@@ -139,7 +139,7 @@ TEST_CASE("server: heartbeat counts seconds", "[protocol][net]") {
   CHECK(later[0] - first[0] < 10);  // +1 per second, not per request
 }
 
-TEST_CASE("server: 20 clients at once; readers never see a result under the wrong done_id",
+TEST_CASE("server: 20 clients at once, readers never see a result under the wrong done_id",
           "[protocol][net]") {
   FakeDaemon daemon;
   auto options = local_options();
