@@ -6,18 +6,18 @@
 #include <systemd/sd-daemon.h>
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <chrono>
-#include <cstdio>
-#include <ctime>
+#include <fstream>
 #include <map>
 #include <nlohmann/json.hpp>
+#include <sstream>
 
 #include "drivers/source_factory.hpp"
 #include "pipeline/annotate.hpp"
 #include "pipeline/pipeline.hpp"
 #include "pipeline/result_json.hpp"
 #include "server/diagnostics_store.hpp"
-#include "server/results_journal.hpp"
 #include "server/status_http.hpp"
 
 namespace labelpose::server {
@@ -32,27 +32,21 @@ std::int64_t now_ns() {
       .count();
 }
 
-// The YAML text of one section, to tell on reload whether a restart-only section changed.
-std::string section_fingerprint(const std::string& path, const char* section) {
+// One section of the file as parsed YAML, re-emitted: equal for equal content whatever the
+// comments and layout, so a reload tells which sections changed.
+std::string section_fingerprint(const std::string& yaml_text, const char* section) {
   try {
-    return YAML::Dump(YAML::LoadFile(path)[section]);
+    return YAML::Dump(YAML::Load(yaml_text)[section]);
   } catch (const YAML::Exception&) {
     return "";
   }
 }
 
-std::string utc_iso8601() {
-  const auto now = std::chrono::system_clock::now();
-  const std::time_t t = std::chrono::system_clock::to_time_t(now);
-  const auto ms =
-      std::chrono::duration_cast<std::chrono::milliseconds>(now.time_since_epoch()).count() % 1000;
-  std::tm tm{};
-  gmtime_r(&t, &tm);
-  char buf[96];
-  std::snprintf(buf, sizeof buf, "%04d-%02d-%02dT%02d:%02d:%02d.%03lldZ", tm.tm_year + 1900,
-                tm.tm_mon + 1, tm.tm_mday, tm.tm_hour, tm.tm_min, tm.tm_sec,
-                static_cast<long long>(ms));
-  return buf;
+std::string read_text(const std::string& path) {
+  std::ifstream in(path);
+  std::ostringstream text;
+  text << in.rdbuf();
+  return text.str();
 }
 
 // Poses are computed in the left camera frame; the robot wants its base frame.
@@ -66,8 +60,6 @@ LabelPose to_robot_frame(const LabelPose& in_cam, const RigidTransform& robot_fr
     p.corners_mm[i] = robot_from_cam.apply(in_cam.corners_mm[i]);
   return p;
 }
-
-nlohmann::json vec_json(const cv::Vec3d& v) { return nlohmann::json::array({v[0], v[1], v[2]}); }
 
 spdlog::level::level_enum spd_level(config::LogLevel level) {
   switch (level) {
@@ -142,11 +134,15 @@ Status Daemon::start(const config::DaemonConfig& config, const std::string& conf
   auto built = build_settings(config);
   if (!built) return Status::Fail(built.error());
   {
+    const std::string text = read_text(config_path);
+    auto s = std::make_shared<DaemonSettings>(**built);
+    s->cameras_fingerprint = section_fingerprint(text, "cameras");
+    s->modbus_fingerprint = section_fingerprint(text, "modbus");
     std::lock_guard lock(settings_mutex_);
-    settings_ = *built;
+    settings_ = std::move(s);
   }
-  modbus_fingerprint_ = section_fingerprint(config_path, "modbus");
-  cameras_fingerprint_ = section_fingerprint(config_path, "cameras");
+  // Before the listener: the first request the PLC makes is already recorded.
+  recorder_.start(config.output.journal);
   spdlog::info("calibration {} loaded (baseline {:.1f} mm)", config.calibration,
                settings_->calibration.baseline_mm());
 
@@ -166,7 +162,8 @@ Status Daemon::start(const config::DaemonConfig& config, const std::string& conf
   plc_ = std::make_unique<protocol::PlcServer>(config.modbus, *this);
   if (Status st = plc_->start(); !st) {
     plc_.reset();
-    return Status::Fail("modbus: " + st.error());
+    recorder_.stop();
+    return Status::Fail(st.error());
   }
   plc_->set_recipe(0);
   if (!camera_ok) plc_->set_camera_error(true);
@@ -201,33 +198,52 @@ Status Daemon::start(const config::DaemonConfig& config, const std::string& conf
 
 Status Daemon::reload(const std::string& config_path) {
   sd_notify(0, "RELOADING=1");
-  auto config = config::load_config(config_path);
+  const auto running = settings();
+  const std::string text = read_text(config_path);
+  auto config = text.empty() ? config::load_config(config_path)  // names the unreadable file
+                             : config::parse_config(text, config_path);
   Status result = Status::Ok();
   if (!config) {
     result = Status::Fail(config.error());
   } else if (auto built = build_settings(*config); !built) {
     result = Status::Fail(built.error());
   } else {
-    {
-      std::lock_guard lock(settings_mutex_);
-      settings_ = *built;
+    auto s = std::make_shared<DaemonSettings>(**built);
+    s->cameras_fingerprint = section_fingerprint(text, "cameras");
+    s->modbus_fingerprint = section_fingerprint(text, "modbus");
+    // The one part that can still fail: binding a new address. Done before the swap, so a
+    // refused modbus section leaves everything as it was.
+    const bool modbus_changed = s->modbus_fingerprint != running->modbus_fingerprint;
+    if (modbus_changed && plc_) {
+      if (Status st = plc_->reconfigure(config->modbus); !st) result = Status::Fail(st.error());
     }
-    settings_generation_.fetch_add(1);
-    spdlog::set_level(spd_level(config->log.level));
-    if (section_fingerprint(config_path, "modbus") != modbus_fingerprint_)
-      spdlog::warn("reload: modbus: changed; it takes effect at the next start");
-    if (section_fingerprint(config_path, "cameras") != cameras_fingerprint_)
-      spdlog::warn("reload: cameras: changed; it takes effect at the next start");
-    const int recipe = active_recipe_.load();
-    if (config->recipe_pipeline(recipe) == nullptr) {
-      spdlog::warn("reload: active recipe {} no longer exists; back to recipe 0", recipe);
-      active_recipe_ = 0;
-      if (plc_) plc_->set_recipe(0);
+    if (result) {
+      {
+        std::lock_guard lock(settings_mutex_);
+        settings_ = s;
+      }
+      settings_generation_.fetch_add(1);
+      spdlog::set_level(spd_level(config->log.level));
+      if (modbus_changed)
+        spdlog::info("reload: modbus: now listening on {}:{}", config->modbus.listen,
+                     plc_ ? plc_->bound_port() : 0);
+      if (s->cameras_fingerprint != running->cameras_fingerprint)
+        spdlog::info("reload: cameras: changed; the camera thread re-opens the source");
+      if (config->output.journal != running->config.output.journal)
+        recorder_.set_journal(config->output.journal);
+      const int recipe = active_recipe_.load();
+      if (config->recipe_pipeline(recipe) == nullptr) {
+        spdlog::warn("reload: active recipe {} no longer exists; back to recipe 0", recipe);
+        active_recipe_ = 0;
+        if (plc_) plc_->set_recipe(0);
+      }
+      spdlog::info("reload: {} applied", config_path);
     }
-    spdlog::info("reload: {} applied", config_path);
   }
   if (!result) spdlog::error("reload rejected, running configuration kept: {}", result.error());
-  sd_notify(0, "READY=1");
+  const auto now = settings();
+  sd_notifyf(0, "READY=1\nSTATUS=serving Modbus on %s:%d", now->config.modbus.listen.c_str(),
+             modbus_port());
   return result;
 }
 
@@ -241,8 +257,21 @@ void Daemon::stop() {
   if (http_) http_->stop();  // after Modbus: a LOCATE from the page then ends at once
   capture_queue_.close();
   if (camera_thread_.joinable()) camera_thread_.join();
+  // A LOCATE accepted but never captured: the PLC saw its ack and no done_id; say so.
+  while (auto left = capture_queue_.pop_for(std::chrono::milliseconds(0))) {
+    RequestEntry e;
+    e.time = utc_iso8601_now();
+    e.request_id = left->request_id;
+    e.command = static_cast<std::uint16_t>(protocol::Command::kLocate);
+    e.status = "ABORTED";
+    e.answered_by = "daemon";
+    e.recipe = active_recipe_.load();
+    e.message = "the daemon stopped before the pair was captured";
+    recorder_.record(std::move(e));
+  }
   job_queue_.close();
   if (worker_thread_.joinable()) worker_thread_.join();
+  recorder_.stop();  // last: everything above may still record
   spdlog::info("stopped");
 }
 
@@ -271,6 +300,27 @@ void Daemon::on_reset() {
   spdlog::info("reset requested by the PLC");
 }
 
+void Daemon::on_answered(const protocol::AnsweredRequest& a) {
+  metrics_.record_request(a.status, -1, nullptr);
+  RequestEntry e;
+  e.time = utc_iso8601_now();
+  e.request_id = a.request_id;
+  e.command = a.command;
+  e.argument = a.argument;
+  e.status = std::string(protocol::status_name(a.status));
+  e.answered_by = "modbus";
+  e.recipe = active_recipe_.load();
+  e.frame_seq = a.frame_seq;
+  e.cycle_ms = a.cycle_ms;
+  e.label_count = a.label_count;
+  e.result_index = a.result_index;
+  if (a.label) e.labels.push_back(*a.label);
+  if (const auto s = settings()) e.frame = s->robot_from_cam ? "robot" : "camera";
+  if (a.status == PlcStatus::kCameraError) e.message = "camera not available";
+  if (a.status == PlcStatus::kBusy) e.message = "a LOCATE is running";
+  recorder_.record(std::move(e));
+}
+
 void Daemon::camera_loop(std::unique_ptr<drivers::StereoSource> source) {
   using std::chrono::milliseconds;
   bool camera_ok = source->state() == drivers::SourceState::kStreaming;
@@ -279,13 +329,19 @@ void Daemon::camera_loop(std::unique_ptr<drivers::StereoSource> source) {
   // A grab in slices, so a stop request is seen within ~250 ms even with a long timeout.
   auto grab = [&](milliseconds total) -> drivers::GrabResult {
     const auto deadline = Clock::now() + total;
+    const std::uint64_t incomplete_before = source->counters().incomplete_frames;
     for (;;) {
       const auto left = std::chrono::duration_cast<milliseconds>(deadline - Clock::now());
       auto r = source->grab(std::clamp(left, milliseconds(1), milliseconds(250)));
-      const auto* err = std::get_if<drivers::GrabError>(&r);
+      auto* err = std::get_if<drivers::GrabError>(&r);
       if (err == nullptr || err->code != drivers::GrabErrorCode::kTimeout || stopping_ ||
-          Clock::now() >= deadline)
+          Clock::now() >= deadline) {
+        // A driver drops incomplete frames and then times out; say that frames did come.
+        const std::uint64_t incomplete = source->counters().incomplete_frames - incomplete_before;
+        if (err != nullptr && incomplete > 0)
+          err->message += " (" + std::to_string(incomplete) + " incomplete frames dropped)";
         return r;
+      }
     }
   };
   auto mark_lost = [&](const std::string& why) {
@@ -295,6 +351,7 @@ void Daemon::camera_loop(std::unique_ptr<drivers::StereoSource> source) {
     next_probe = Clock::now() + milliseconds(settings()->config.server.reconnect_interval_ms);
   };
 
+  std::string source_fingerprint = settings()->cameras_fingerprint;
   // For the status page: published when something changed (a pointer swap, never a wait).
   const auto first = camera_status_.latest();
   CameraStatus shown = first.value ? *first.value : CameraStatus{};
@@ -312,6 +369,24 @@ void Daemon::camera_loop(std::unique_ptr<drivers::StereoSource> source) {
   while (!stopping_) {
     camera_alive_ns_ = now_ns();
     const auto s = settings();
+    if (s->cameras_fingerprint != source_fingerprint) {
+      // A reload changed `cameras:`: this thread owns the source, so it swaps it here, between
+      // two requests. A new source that does not open is a lost camera, probed as usual.
+      source_fingerprint = s->cameras_fingerprint;
+      source->stop();
+      source->close();
+      if (auto fresh = drivers::make_source(s->config.cameras)) source = std::move(fresh);
+      std::string e = source->open();
+      if (e.empty()) e = source->start();
+      if (e.empty()) {
+        camera_ok = true;
+        plc_->set_camera_error(false);
+        spdlog::info("cameras: re-opened, {} driver streaming", s->config.cameras.driver);
+      } else {
+        camera_ok = true;  // so mark_lost logs the loss once
+        mark_lost("re-opened with the new settings: " + e);
+      }
+    }
     if (camera_ok && source->state() == drivers::SourceState::kLost)
       mark_lost("source reports lost");
     publish_camera_status();
@@ -363,12 +438,8 @@ void Daemon::worker_loop() {
   std::map<int, Pipeline> pipelines;  // per recipe, built on first use with the current settings
   std::uint64_t generation = settings_generation_.load();
   std::shared_ptr<const DaemonSettings> s = settings();
-  ResultsJournal journal;
   DiagnosticsStore diagnostics;
   auto apply_outputs = [&] {
-    if (journal.path() != s->config.output.journal) {
-      if (Status st = journal.open(s->config.output.journal); !st) spdlog::error("{}", st.error());
-    }
     if (Status st = diagnostics.configure(s->config.diagnostics); !st)
       spdlog::error("{}", st.error());
   };
@@ -447,48 +518,25 @@ void Daemon::worker_loop() {
     // Everything below happens after the PLC has its result: it must not add to cycle_ms.
     metrics_.record_request(out.status, out.cycle_ms, job->frame ? &result.timing : nullptr);
     const std::string status(protocol::status_name(out.status));
-    if (!out.labels.empty()) {
-      const auto& c = out.labels[0].centroid_mm;
-      spdlog::info(
-          "request {}: {} labels={} cycle_ms={} frame_seq={} recipe={} best=({:.1f}, "
-          "{:.1f}, {:.1f}) mm",
-          out.request_id, status, out.labels.size(), out.cycle_ms, out.frame_seq, record.recipe,
-          c[0], c[1], c[2]);
-    } else {
-      spdlog::info("request {}: {} labels=0 cycle_ms={} frame_seq={} recipe={} ({})",
-                   out.request_id, status, out.cycle_ms, out.frame_seq, record.recipe,
-                   record.message);
+    RequestEntry entry;
+    entry.time = utc_iso8601_now();
+    entry.request_id = out.request_id;
+    entry.command = static_cast<std::uint16_t>(protocol::Command::kLocate);
+    entry.status = status;
+    entry.answered_by = "pipeline";
+    entry.recipe = record.recipe;
+    entry.frame_seq = out.frame_seq;
+    entry.cycle_ms = out.cycle_ms;
+    entry.label_count = static_cast<std::uint16_t>(std::min<std::size_t>(out.labels.size(), 65535));
+    entry.frame = s->robot_from_cam ? "robot" : "camera";
+    entry.message = record.message;
+    entry.labels = out.labels;
+    if (job->frame) {
+      entry.source = job->frame->source_name;
+      entry.pipeline = nlohmann::json::parse(to_json(result), nullptr, false);
+      if (entry.pipeline.is_discarded()) entry.pipeline = nullptr;
     }
-    if (journal.is_open()) {
-      nlohmann::json line;
-      line["time"] = utc_iso8601();
-      line["request_id"] = out.request_id;
-      line["status"] = status;
-      line["recipe"] = record.recipe;
-      line["frame_seq"] = out.frame_seq;
-      line["cycle_ms"] = out.cycle_ms;
-      line["frame"] = s->robot_from_cam ? "robot" : "camera";
-      line["message"] = record.message;
-      if (job->frame) line["source"] = job->frame->source_name;
-      nlohmann::json published = nlohmann::json::array();
-      for (const auto& l : out.labels) {
-        published.push_back({{"centroid_mm", vec_json(l.centroid_mm)},
-                             {"x_axis", vec_json(l.x_axis)},
-                             {"y_axis", vec_json(l.y_axis)},
-                             {"z_axis", vec_json(l.z_axis)},
-                             {"score", l.score},
-                             {"matches", l.matches}});
-      }
-      line["labels"] = std::move(published);
-      if (job->frame) {
-        try {
-          line["pipeline"] = nlohmann::json::parse(to_json(result));
-        } catch (const nlohmann::json::exception&) {
-          line["pipeline"] = nullptr;
-        }
-      }
-      if (Status st = journal.append(line.dump()); !st) spdlog::error("{}", st.error());
-    }
+    recorder_.record(std::move(entry));
     if (diagnostics.enabled() && job->frame) {
       const cv::Mat image =
           annotate(job->frame->left.image, job->frame->right.image, result, s->calibration);

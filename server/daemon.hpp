@@ -22,6 +22,7 @@
 #include "server/bounded_queue.hpp"
 #include "server/metrics.hpp"
 #include "server/published.hpp"
+#include "server/request_recorder.hpp"
 
 namespace labelpose::server {
 
@@ -31,6 +32,10 @@ struct DaemonSettings {
   config::DaemonConfig config;
   StereoCalibration calibration;
   std::optional<RigidTransform> robot_from_cam;  ///< set when output.frame is robot
+  /// The `cameras:` and `modbus:` sections as parsed YAML text: a reload re-opens the cameras /
+  /// reconfigures the Modbus server only when its section changed.
+  std::string cameras_fingerprint;
+  std::string modbus_fingerprint;
 };
 
 /// Loads what the config refers to (calibration, robot_from_cam) and builds a pipeline for every
@@ -86,8 +91,10 @@ class Daemon final : public protocol::PlcHandler {
   /// Start order: calibration → cameras → Modbus listener → threads → sd_notify READY=1.
   /// A camera that cannot be opened is not fatal (CAMERA_ERROR until it comes).
   Status start(const config::DaemonConfig& config, const std::string& config_path);
-  /// SIGHUP: the new file replaces the running settings only if all of it loads; `cameras:` and
-  /// `modbus:` take effect at the next start (logged when they differ).
+  /// SIGHUP: the new file replaces the running settings only if all of it loads and a changed
+  /// `modbus:` section could be applied (bound); otherwise nothing changes. A changed `cameras:`
+  /// section makes the camera thread close its source and open the new one (CAMERA_ERROR until
+  /// it streams); a changed `output.journal` switches the journal file.
   Status reload(const std::string& config_path);
   /// Stops the Modbus server, then the camera thread, then the worker; joins all.
   void stop();
@@ -113,6 +120,7 @@ class Daemon final : public protocol::PlcHandler {
   bool on_locate(std::uint16_t request_id) override;
   bool on_recipe(std::uint16_t recipe_number) override;
   void on_reset() override;
+  void on_answered(const protocol::AnsweredRequest& answered) override;
 
  private:
   void camera_loop(std::unique_ptr<drivers::StereoSource> source);
@@ -122,8 +130,6 @@ class Daemon final : public protocol::PlcHandler {
   mutable std::mutex settings_mutex_;
   std::shared_ptr<const DaemonSettings> settings_;
   std::atomic<std::uint64_t> settings_generation_{0};
-  std::string modbus_fingerprint_;
-  std::string cameras_fingerprint_;
 
   std::unique_ptr<protocol::PlcServer> plc_;
   BoundedQueue<CaptureRequest> capture_queue_{1};
@@ -136,6 +142,7 @@ class Daemon final : public protocol::PlcHandler {
   std::uint64_t watchdog_usec_ = 0;
   bool started_ = false;
 
+  RequestRecorder recorder_;  ///< one log + journal line per request, its own thread
   Published<RequestRecord> latest_;
   Published<CameraStatus> camera_status_;
   DaemonMetrics metrics_;

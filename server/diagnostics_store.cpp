@@ -60,9 +60,16 @@ Result<std::string> DiagnosticsStore::save(const cv::Mat& image, std::uint16_t r
   try {
     written = cv::imwrite(path, image);
   } catch (const cv::Exception& e) {
+    std::error_code ec;
+    fs::remove(path, ec);
     return Error{"diagnostics: " + path + ": " + e.what()};
   }
-  if (!written) return Error{"diagnostics: cannot write " + path};
+  if (!written) {
+    // A full disk leaves a truncated file behind; it would take the space of the next image.
+    std::error_code ec;
+    fs::remove(path, ec);
+    return Error{"diagnostics: cannot write " + path + " (disk full or not writable?)"};
+  }
   prune(failed);
   return path;
 }

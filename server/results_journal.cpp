@@ -3,6 +3,7 @@
 #include "server/results_journal.hpp"
 
 #include <fcntl.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <cerrno>
@@ -31,6 +32,15 @@ void ResultsJournal::close() {
   if (fd_ >= 0) ::close(fd_);
   fd_ = -1;
   path_.clear();
+}
+
+bool ResultsJournal::replaced() const {
+  if (fd_ < 0) return false;
+  struct stat by_path {};
+  struct stat open_file {};
+  if (::fstat(fd_, &open_file) != 0) return true;
+  if (::stat(path_.c_str(), &by_path) != 0) return true;
+  return by_path.st_dev != open_file.st_dev || by_path.st_ino != open_file.st_ino;
 }
 
 Status ResultsJournal::append(const std::string& json_object) {

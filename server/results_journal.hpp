@@ -27,6 +27,9 @@ class ResultsJournal {
 
   /// `json_object` must be one line of JSON without the trailing newline.
   Status append(const std::string& json_object);
+  /// True when path() no longer names the open file (removed, or renamed away by logrotate):
+  /// lines appended now would go to a file nobody can find; open(path()) again first.
+  [[nodiscard]] bool replaced() const;
 
  private:
   int fd_ = -1;
