@@ -2,7 +2,9 @@
 // The integration harness: files on disk, a child labelposed, a notify socket, a PLC client.
 #include "tests/integration/daemon_harness.hpp"
 
+#include <arpa/inet.h>
 #include <fcntl.h>
+#include <netinet/in.h>
 #include <poll.h>
 #include <signal.h>
 #include <sys/prctl.h>
@@ -104,7 +106,8 @@ DaemonProcess::~DaemonProcess() {
 }
 
 bool DaemonProcess::start(const std::string& config_path,
-                          const std::map<std::string, std::string>& env, bool wait_ready) {
+                          const std::map<std::string, std::string>& env, bool wait_ready,
+                          const std::vector<std::string>& wrapper) {
   notify_path_ = dir_ + "/notify.sock";
   ::unlink(notify_path_.c_str());
   notify_fd_ = ::socket(AF_UNIX, SOCK_DGRAM | SOCK_CLOEXEC | SOCK_NONBLOCK, 0);
@@ -125,19 +128,52 @@ bool DaemonProcess::start(const std::string& config_path,
     }
     ::setenv("NOTIFY_SOCKET", notify_path_.c_str(), 1);
     for (const auto& [k, v] : env) ::setenv(k.c_str(), v.c_str(), 1);
-    const char* argv[] = {"labelposed", "--config", config_path.c_str(), nullptr};
-    ::execv(LABELPOSED_PATH, const_cast<char* const*>(argv));
+    std::vector<const char*> argv;
+    for (const auto& w : wrapper) argv.push_back(w.c_str());
+    argv.push_back(wrapper.empty() ? "labelposed" : LABELPOSED_PATH);
+    argv.push_back("--config");
+    argv.push_back(config_path.c_str());
+    argv.push_back(nullptr);
+    if (wrapper.empty())
+      ::execv(LABELPOSED_PATH, const_cast<char* const*>(argv.data()));
+    else
+      ::execvp(argv[0], const_cast<char* const*>(argv.data()));
     std::_Exit(127);
   }
   if (!wait_ready) return true;
   // Pipelines are built for every recipe before READY; under sanitizers that takes a while.
   const auto ready = wait_notify("READY=1", std::chrono::seconds(120));
-  if (!ready) return false;
-  const auto pos = ready->find("serving Modbus on ");
+  return ready && read_port(*ready);
+}
+
+bool DaemonProcess::read_port(const std::string& ready) {
+  const auto pos = ready.find("serving Modbus on ");
   if (pos == std::string::npos) return false;
-  const auto colon = ready->find(':', pos + 18);
-  port_ = std::atoi(ready->c_str() + colon + 1);
+  // ADDR:PORT, where an IPv6 ADDR has colons of its own: the port follows the last one.
+  const auto end = ready.find('\n', pos);
+  const auto colon = ready.rfind(':', end == std::string::npos ? std::string::npos : end);
+  if (colon == std::string::npos || colon < pos) return false;
+  port_ = std::atoi(ready.c_str() + colon + 1);
   return port_ > 0;
+}
+
+bool DaemonProcess::wait_ready_again(std::chrono::milliseconds timeout) {
+  const auto ready = wait_notify("READY=1", timeout);
+  return ready && read_port(*ready);
+}
+
+int free_tcp_port() {
+  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  socklen_t len = sizeof a;
+  int port = 0;
+  if (::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0 &&
+      ::getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len) == 0)
+    port = ntohs(a.sin_port);
+  ::close(fd);
+  return port;
 }
 
 std::optional<std::string> DaemonProcess::wait_notify(const std::string& needle,
@@ -185,6 +221,13 @@ std::string DaemonProcess::log() const {
   std::ostringstream s;
   s << in.rdbuf();
   return s.str();
+}
+
+std::size_t DaemonProcess::count_log(const std::string& needle) const {
+  const std::string text = log();
+  std::size_t n = 0;
+  for (auto p = text.find(needle); p != std::string::npos; p = text.find(needle, p + 1)) ++n;
+  return n;
 }
 
 bool DaemonProcess::wait_log(const std::string& needle, std::chrono::milliseconds timeout) const {

@@ -58,10 +58,14 @@ class DaemonProcess {
 
   /// Starts `labelposed --config FILE`; `env` is added to the environment. Waits for READY=1
   /// when `wait_ready` (false: returns right after fork). False on timeout or early exit.
+  /// `wrapper` runs first and must exec its last arguments (e.g. {"unshare", "-m", "sh", "-c",
+  /// "mount ... && exec \"$0\" \"$@\""}): labelposed's argv is appended to it.
   bool start(const std::string& config_path, const std::map<std::string, std::string>& env = {},
-             bool wait_ready = true);
-  /// The Modbus port from the STATUS= line sent with READY=1.
+             bool wait_ready = true, const std::vector<std::string>& wrapper = {});
+  /// The Modbus port from the STATUS= line sent with READY=1 (updated by wait_ready_again()).
   [[nodiscard]] int port() const { return port_; }
+  /// After a SIGHUP: waits for the READY=1 that ends the reload and reads its STATUS= port.
+  bool wait_ready_again(std::chrono::milliseconds timeout);
   /// Waits for a notify datagram containing `needle`; the datagram is returned.
   std::optional<std::string> wait_notify(const std::string& needle,
                                          std::chrono::milliseconds timeout);
@@ -71,6 +75,8 @@ class DaemonProcess {
   /// Waits until the daemon's stderr contains `needle`.
   bool wait_log(const std::string& needle, std::chrono::milliseconds timeout) const;
   [[nodiscard]] std::string log() const;
+  /// How many times `needle` occurs in the daemon's stderr so far.
+  [[nodiscard]] std::size_t count_log(const std::string& needle) const;
   [[nodiscard]] pid_t pid() const { return pid_; }
 
  private:
@@ -79,7 +85,11 @@ class DaemonProcess {
   int notify_fd_ = -1;
   pid_t pid_ = -1;
   int port_ = 0;
+  bool read_port(const std::string& ready_message);
 };
+
+/// A TCP port that was free a moment ago on 127.0.0.1 (bound to port 0, read, closed).
+int free_tcp_port();
 
 /// The result block as a PLC reads it (registers 100..157).
 struct PlcView {

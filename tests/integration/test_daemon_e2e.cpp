@@ -110,14 +110,18 @@ TEST_CASE("LOCATE publishes the truth's pose, SELECT pages, a bad index is refus
   REQUIRE(bad);
   CHECK(bad->status == code(PlcStatus::kBadIndex));
 
-  // The journal has the LOCATE, flushed as soon as it was done (the daemon still runs). It is
-  // written right after done_id, so give the worker a moment.
-  REQUIRE(wait_for([&] { return journal_lines(dir.file("journal.jsonl")).size() == 1; }));
+  // The journal has every request (the LOCATE, each SELECT, the bad one), flushed as soon as it
+  // was answered (the daemon still runs). It is written right after done_id: give it a moment.
+  const std::size_t requests = 1 + (v->label_count - 1) + 1;
+  REQUIRE(wait_for([&] { return journal_lines(dir.file("journal.jsonl")).size() == requests; }));
   const auto lines = journal_lines(dir.file("journal.jsonl"));
-  REQUIRE(lines.size() == 1);
+  REQUIRE(lines.size() == requests);
   CHECK(lines[0]["request_id"] == 7);
+  CHECK(lines[0]["command"] == "LOCATE");
   CHECK(lines[0]["status"] == "OK");
   CHECK(lines[0]["labels"].size() == truth.size());
+  CHECK(lines.back()["request_id"] == 100);
+  CHECK(lines.back()["status"] == "BAD_INDEX");
   // Diagnostics: the annotated image of the request.
   CHECK(wait_for([&] { return count_files(dir.file("diag")) == 1; }));
 
@@ -204,7 +208,7 @@ TEST_CASE("allowlist refuses 127.0.0.1 when it is not listed", "[integration][th
   CHECK(plc.read(100, 1).empty());
 }
 
-TEST_CASE("16 clients at once; a malformed frame closes only its own connection",
+TEST_CASE("16 clients at once, and a malformed frame closes only its own connection",
           "[integration][threads]") {
   TempDir dir;
   write_scene(dir.path(), three_labels());
@@ -238,7 +242,7 @@ TEST_CASE("16 clients at once; a malformed frame closes only its own connection"
   CHECK(clients[11]->view().done_id == 77);
 }
 
-TEST_CASE("SIGHUP: a bad file is rejected and the running config stays; a good one applies",
+TEST_CASE("SIGHUP: a bad file is rejected and the running config stays, a good one applies",
           "[integration][threads]") {
   TempDir dir;
   write_scene(dir.path(), three_labels());
@@ -277,9 +281,11 @@ TEST_CASE("SIGHUP: a bad file is rejected and the running config stays; a good o
   const auto locate5 = plc.run(kLocate, 0, 6);
   REQUIRE(locate5);
   CHECK(locate5->status == code(PlcStatus::kOk));
-  REQUIRE(wait_for([&] { return journal_lines(dir.file("journal.jsonl")).size() == 2; }));
+  // Requests 1..4 and 6: two refused RECIPEs, a LOCATE, the accepted RECIPE, a LOCATE.
+  REQUIRE(wait_for([&] { return journal_lines(dir.file("journal.jsonl")).size() == 5; }));
   const auto lines = journal_lines(dir.file("journal.jsonl"));
-  CHECK(lines[1]["recipe"] == 5);
+  CHECK(lines[4]["request_id"] == 6);
+  CHECK(lines[4]["recipe"] == 5);
 }
 
 TEST_CASE("SIGTERM stops cleanly, also with a LOCATE running", "[integration][threads]") {
@@ -323,10 +329,14 @@ TEST_CASE("camera loss: CAMERA_ERROR while the files driver fails, OK again when
   const auto back = plc.run(kLocate, 0, 4);
   REQUIRE(back);
   CHECK(back->status == code(PlcStatus::kOk));
-  REQUIRE(wait_for([&] { return journal_lines(dir.file("journal.jsonl")).size() == 3; }));
-  const auto lines = journal_lines(
-      dir.file("journal.jsonl"));  // 1 OK, 2 CAMERA_ERROR (3 was refused by the server), 4 OK
+  // 1 OK, 2 CAMERA_ERROR from the camera thread, 3 CAMERA_ERROR from the server at once, 4 OK.
+  REQUIRE(wait_for([&] { return journal_lines(dir.file("journal.jsonl")).size() == 4; }));
+  const auto lines = journal_lines(dir.file("journal.jsonl"));
   CHECK(lines[1]["status"] == "CAMERA_ERROR");
+  CHECK(lines[1]["answered_by"] == "pipeline");
+  CHECK(lines[2]["status"] == "CAMERA_ERROR");
+  CHECK(lines[2]["answered_by"] == "modbus");
+  CHECK(lines[3]["status"] == "OK");
 }
 
 TEST_CASE("the systemd watchdog is fed while the daemon works", "[integration][threads]") {
