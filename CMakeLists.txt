@@ -59,8 +59,21 @@ string(REPLACE "/usr/sbin/labelposed" "${CMAKE_INSTALL_FULL_SBINDIR}/labelposed"
 string(REPLACE "/etc/labelpose/" "${CMAKE_INSTALL_FULL_SYSCONFDIR}/labelpose/" _labelposed_unit
        "${_labelposed_unit}")
 file(WRITE ${PROJECT_BINARY_DIR}/systemd/labelposed.service "${_labelposed_unit}")
-set(LABELPOSE_SYSTEMD_UNITDIR "${CMAKE_INSTALL_PREFIX}/lib/systemd/system"
-    CACHE PATH "Where labelposed.service is installed")
-install(FILES ${PROJECT_BINARY_DIR}/systemd/labelposed.service
-        DESTINATION ${LABELPOSE_SYSTEMD_UNITDIR})
-install(FILES config/demo.yaml DESTINATION ${CMAKE_INSTALL_DATADIR}/labelpose)
+# Empty = <prefix>/lib/systemd/system, decided at install time so `cmake --install --prefix`
+# moves it too (systemd reads /usr/lib/systemd/system and /usr/local/lib/systemd/system).
+set(LABELPOSE_SYSTEMD_UNITDIR "" CACHE PATH
+    "Where labelposed.service is installed (empty: <prefix>/lib/systemd/system)")
+if(LABELPOSE_SYSTEMD_UNITDIR)
+  install(FILES ${PROJECT_BINARY_DIR}/systemd/labelposed.service
+          DESTINATION ${LABELPOSE_SYSTEMD_UNITDIR})
+else()
+  install(FILES ${PROJECT_BINARY_DIR}/systemd/labelposed.service DESTINATION lib/systemd/system)
+endif()
+# The demo, installed with its sample scenes and its paths made absolute, so
+# `labelposed --config <datadir>/labelpose/demo.yaml` runs from any directory.
+file(READ ${PROJECT_SOURCE_DIR}/config/demo.yaml _labelpose_demo)
+string(REPLACE "data/sample/" "${CMAKE_INSTALL_FULL_DATADIR}/labelpose/sample/" _labelpose_demo
+       "${_labelpose_demo}")
+file(WRITE ${PROJECT_BINARY_DIR}/config/demo.yaml "${_labelpose_demo}")
+install(FILES ${PROJECT_BINARY_DIR}/config/demo.yaml DESTINATION ${CMAKE_INSTALL_DATADIR}/labelpose)
+install(DIRECTORY data/sample/ DESTINATION ${CMAKE_INSTALL_DATADIR}/labelpose/sample)
