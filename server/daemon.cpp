@@ -316,7 +316,10 @@ void Daemon::on_answered(const protocol::AnsweredRequest& a) {
   e.result_index = a.result_index;
   if (a.label) e.labels.push_back(*a.label);
   if (const auto s = settings()) e.frame = s->robot_from_cam ? "robot" : "camera";
-  if (a.status == PlcStatus::kCameraError) e.message = "camera not available";
+  if (a.status == PlcStatus::kCameraError) {
+    std::lock_guard lock(camera_error_mutex_);
+    e.message = "camera not available: " + camera_error_text_;
+  }
   if (a.status == PlcStatus::kBusy) e.message = "a LOCATE is running";
   recorder_.record(std::move(e));
 }
@@ -344,8 +347,16 @@ void Daemon::camera_loop(std::unique_ptr<drivers::StereoSource> source) {
       }
     }
   };
+  // Why the camera is not available, for the CAMERA_ERROR lines the Modbus thread records.
+  auto set_camera_error_text = [&](const std::string& why) {
+    std::lock_guard lock(camera_error_mutex_);
+    camera_error_text_ = why;
+  };
+  std::string probe_failure_kind;  // the last probe failure logged: logged again when it changes
   auto mark_lost = [&](const std::string& why) {
     if (camera_ok) spdlog::error("camera lost: {} (CAMERA_ERROR until it is back)", why);
+    set_camera_error_text(why);
+    probe_failure_kind.clear();
     camera_ok = false;
     plc_->set_camera_error(true);
     next_probe = Clock::now() + milliseconds(settings()->config.server.reconnect_interval_ms);
@@ -394,17 +405,27 @@ void Daemon::camera_loop(std::unique_ptr<drivers::StereoSource> source) {
     if (!camera_ok && (probe_camera_now_.exchange(false) || Clock::now() >= next_probe)) {
       // Recovery: re-open a source that never opened, then prove it with one pair.
       std::string e;
+      std::string kind = "open";
       if (source->state() == drivers::SourceState::kClosed) e = source->open();
       if (e.empty() && source->state() == drivers::SourceState::kOpen) e = source->start();
       if (e.empty()) {
         auto r = grab(milliseconds(s->config.server.grab_timeout_ms));
-        if (const auto* err = std::get_if<drivers::GrabError>(&r)) e = err->message;
+        if (const auto* err = std::get_if<drivers::GrabError>(&r)) {
+          e = std::string(drivers::to_string(err->code)) + ": " + err->message;
+          kind = drivers::to_string(err->code);
+          if (err->message.find("incomplete frames") != std::string::npos) kind += "+incomplete";
+        }
       }
       if (e.empty()) {
         camera_ok = true;
+        set_camera_error_text("");
         plc_->set_camera_error(false);
         spdlog::info("camera back");
       } else {
+        // Said once per kind of failure (lost, timeout, incomplete frames...), not per probe.
+        if (kind != probe_failure_kind) spdlog::warn("camera still not available: {}", e);
+        probe_failure_kind = kind;
+        set_camera_error_text(e);
         next_probe = Clock::now() + milliseconds(s->config.server.reconnect_interval_ms);
       }
     }
@@ -414,7 +435,8 @@ void Daemon::camera_loop(std::unique_ptr<drivers::StereoSource> source) {
     PipelineJob job;
     job.request = *request;
     if (!camera_ok) {
-      job.camera_error = "camera not available";
+      std::lock_guard lock(camera_error_mutex_);
+      job.camera_error = "camera not available: " + camera_error_text_;
     } else {
       auto r = grab(milliseconds(s->config.server.grab_timeout_ms));
       if (auto* frame = std::get_if<drivers::StereoFrame>(&r)) {
@@ -513,13 +535,14 @@ void Daemon::worker_loop() {
     // LOCATE at once, and that must not find this request still marked in flight (BUSY). The
     // protocol itself refuses a LOCATE until it has applied this outcome.
     in_flight_ = false;
+    const std::string answered_at = utc_iso8601_now();  // before the PLC can send its next request
     plc_->publish_outcome(out);
 
     // Everything below happens after the PLC has its result: it must not add to cycle_ms.
     metrics_.record_request(out.status, out.cycle_ms, job->frame ? &result.timing : nullptr);
     const std::string status(protocol::status_name(out.status));
     RequestEntry entry;
-    entry.time = utc_iso8601_now();
+    entry.time = answered_at;
     entry.request_id = out.request_id;
     entry.command = static_cast<std::uint16_t>(protocol::Command::kLocate);
     entry.status = status;

@@ -139,6 +139,8 @@ class Daemon final : public protocol::PlcHandler {
   std::atomic<bool> probe_camera_now_{false};
   std::atomic<int> active_recipe_{0};
   std::atomic<std::int64_t> camera_alive_ns_{0};
+  mutable std::mutex camera_error_mutex_;
+  std::string camera_error_text_;  ///< why the camera is not available ("" when it is)
   std::uint64_t watchdog_usec_ = 0;
   bool started_ = false;
 

@@ -263,21 +263,24 @@ TEST_CASE("fault: a GigE camera delivering only incomplete frames: CAMERA_ERROR,
   std::map<int, std::string> journal;
   REQUIRE(locate_until_served(plc, id, journal));
 
-  // Restarted dropping 700 of every 1000 stream packets: no frame survives, resends included.
+  // Restarted dropping 700 of every 1000 stream packets: the control channel works, no frame
+  // survives (resends included). The daemon reconnects but its probes find only incomplete
+  // frames: CAMERA_ERROR, and the log and the journal say why.
   REQUIRE(left.start(700));
-  bool failed = false;
-  for (int k = 0; k < 10 && !failed; ++k) {
-    const std::uint16_t rid = id++;
-    const auto v = plc.run(kLocate, 0, rid, seconds(30));
-    REQUIRE(v);
-    journal[rid] = std::string(labelpose::protocol::status_name(v->status));
-    failed = v->status == code(PlcStatus::kCameraError);
-    if (!failed) std::this_thread::sleep_for(milliseconds(300));
-  }
-  REQUIRE(failed);
+  REQUIRE(daemon.wait_log("incomplete frames dropped", seconds(40)));
+  const std::uint16_t rid = id++;
+  const auto v = plc.run(kLocate, 0, rid, seconds(30));
+  REQUIRE(v);
+  CHECK(v->status == code(PlcStatus::kCameraError));
+  journal[rid] = "CAMERA_ERROR";
   CHECK(plc.read(100, 4).size() == 4);
-  // The log says the frames were incomplete, not just that none came.
-  CHECK(daemon.wait_log("incomplete", seconds(10)));
+  REQUIRE(
+      wait_for([&] { return journal_lines(dir.file("journal.jsonl")).size() >= journal.size(); }));
+  bool explained = false;
+  for (const auto& l : journal_lines(dir.file("journal.jsonl")))
+    if (l["request_id"] == rid)
+      explained = l["message"].get<std::string>().find("incomplete frames") != std::string::npos;
+  CHECK(explained);
 
   REQUIRE(left.start());
   const auto served = locate_until_served(plc, id, journal);
@@ -357,6 +360,8 @@ TEST_CASE("fault: a journal that cannot be written is reported, the PLC is still
   PlcClient plc(daemon.port());
   for (std::uint16_t id = 1; id <= 3; ++id)
     CHECK(plc.run(kLocate, 0, id)->status == code(PlcStatus::kNoLabel));
+  // The log line of a request is written after its done_id: wait for the last one.
+  REQUIRE(daemon.wait_log("request 3: ", seconds(10)));
   INFO(daemon.log());
   REQUIRE(daemon.wait_log("not journaled", seconds(10)));
   CHECK(daemon.log().find("/dev/full") != std::string::npos);

@@ -136,7 +136,8 @@ TEST_CASE("every request gets one log line and one journal line, whoever answers
       CHECK(line["labels"].size() == 1);
     }
     if (line["request_id"] == 4) CHECK(line["command"] == "COMMAND_9");
-    if (line["request_id"] == 10) CHECK(line["message"] == "camera not available");
+    if (line["request_id"] == 10)
+      CHECK_THAT(line["message"].get<std::string>(), Catch::StartsWith("camera not available: "));
   }
   // One spdlog line per request.
   for (const auto& [id, _] : expected)
