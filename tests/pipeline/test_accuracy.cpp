@@ -61,30 +61,31 @@ Totals run_scenes(const RigGeometry& rig, const PipelineOptions& options, std::u
 }  // namespace
 
 // Regression guards: what this cut of the pipeline reaches on these scenes (measured on
-// 2026-12-14: close recall 0.842, precision 0.970, centroid 0.68 mm, normal 0.21 deg, in-plane
-// 3.18 deg; paper recall 0.846, precision 0.943, centroid 3.03 mm, normal 2.55 deg, in-plane
-// 0.52 deg), with margin. They catch a regression; they are not the product's targets.
+// 2026-12-15: close recall 0.868, precision 1.000, centroid 0.091 mm, normal 0.16 deg, in-plane
+// 2.77 deg (one near-square label with its axes swapped); paper recall 0.846, precision 0.971,
+// centroid 1.12 mm, normal 1.68 deg, in-plane 0.32 deg), with margin. They catch a regression;
+// they are not the product's targets.
 TEST_CASE("accuracy: close geometry, fast method", "[accuracy]") {
   const Totals t = run_scenes(RigGeometry::close(), PipelineOptions{}, 9100, 3);
   CHECK(t.recall() >= 0.80);
-  CHECK(t.precision() >= 0.93);
+  CHECK(t.precision() >= 0.95);
   CHECK(t.best_valid == t.scenes);
-  CHECK(t.centroid_mean() <= 1.0);
-  CHECK(t.normal_mean() <= 0.5);
+  CHECK(t.centroid_mean() <= 0.3);
+  CHECK(t.normal_mean() <= 0.4);
   CHECK(t.in_plane_mean() <= 5.0);
 }
 
 TEST_CASE("accuracy: paper geometry, fast method", "[accuracy]") {
   const Totals t = run_scenes(RigGeometry::paper(), PipelineOptions{}, 9200, 3);
   CHECK(t.recall() >= 0.80);
-  CHECK(t.precision() >= 0.90);
+  CHECK(t.precision() >= 0.93);
   CHECK(t.best_valid == t.scenes);
-  CHECK(t.centroid_mean() <= 4.0);
-  CHECK(t.normal_mean() <= 4.0);
+  CHECK(t.centroid_mean() <= 2.0);
+  CHECK(t.normal_mean() <= 3.0);
   CHECK(t.in_plane_mean() <= 1.0);
 }
 
-// Issue 2's bars, which this cut does not reach yet (recall, precision, close in-plane axis).
+// Issue 2's bars, which this cut does not reach yet on these scenes (recall, paper precision).
 // Hidden so the suite stays green; run with `labelpose_tests_pipeline "[issue2_bars]"`. When they
 // hold, unhide them and tighten the guards above.
 TEST_CASE("accuracy: issue 2 bars, close geometry", "[.][issue2_bars]") {
