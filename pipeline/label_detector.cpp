@@ -209,35 +209,41 @@ bool find_inner_label(const cv::Mat& gray, const LabelQuad& outer, const Detecti
   cv::fillConvexPoly(mask, pts.data(), 4, cv::Scalar(255));
   cv::erode(mask, mask, cv::Mat(), cv::Point(-1, -1), 2);
   const cv::Mat roi = gray(box);
-  std::array<int, 256> hist{};
-  int n = 0;
+  // The box's own level from a band just inside its outline, the paper's from the bright end of
+  // the interior; the threshold halfway between. (Otsu on the whole interior splits ink from
+  // paper-and-cardboard instead when the label is densely printed.)
+  cv::Mat core;
+  const int band = std::max(3, static_cast<int>(0.08 * std::min(box.width, box.height)));
+  cv::erode(mask, core, cv::Mat(), cv::Point(-1, -1), band);
+  std::array<int, 256> hist{}, ring_hist{};
+  int n = 0, n_ring = 0;
   for (int y = 0; y < roi.rows; ++y) {
     const auto* m = mask.ptr<std::uint8_t>(y);
+    const auto* c = core.ptr<std::uint8_t>(y);
     const auto* g = roi.ptr<std::uint8_t>(y);
     for (int x = 0; x < roi.cols; ++x) {
-      if (m[x]) {
-        ++hist[g[x]];
-        ++n;
+      if (!m[x]) continue;
+      ++hist[g[x]];
+      ++n;
+      if (!c[x]) {
+        ++ring_hist[g[x]];
+        ++n_ring;
       }
     }
   }
-  if (n < 64) return false;
-  // Otsu on the interior histogram only.
-  double total = 0;
-  for (int v = 0; v < 256; ++v) total += v * static_cast<double>(hist[v]);
-  double w0 = 0, sum0 = 0, best_var = -1;
-  int thr = 128;
-  for (int v = 0; v < 256; ++v) {
-    w0 += hist[v];
-    sum0 += v * static_cast<double>(hist[v]);
-    if (w0 == 0 || w0 == n) continue;
-    const double m0 = sum0 / w0, m1 = (total - sum0) / (n - w0);
-    const double var = w0 * (n - w0) * (m0 - m1) * (m0 - m1);
-    if (var > best_var) {
-      best_var = var;
-      thr = v;
+  if (n < 64 || n_ring < 16) return false;
+  auto quantile = [](const std::array<int, 256>& h, int count, double q) {
+    int acc = 0;
+    for (int v = 0; v < 256; ++v) {
+      acc += h[v];
+      if (acc > q * count) return v;
     }
-  }
+    return 255;
+  };
+  const int box_level = quantile(ring_hist, n_ring, 0.5);
+  const int paper = quantile(hist, n, 0.95);
+  if (paper - box_level < 0.5 * o.min_contrast) return false;
+  const int thr = (box_level + paper) / 2;
   cv::Mat bright;
   cv::threshold(roi, bright, thr, 255, cv::THRESH_BINARY);
   bright &= mask;
@@ -424,40 +430,71 @@ LabelDetections LabelDetector::detect(const cv::Mat& gray) {
     for (const auto& p : cands[i].corners_px) cands[i].centroid_px += p * 0.25;
   }
   // Nesting: the same label at several MSER levels (similar area) → keep the largest; a quad
-  // inside a clearly larger one is either the label on its box (brighter than the box → drop the
-  // box) or printing inside a label (not brighter → drop the printing).
-  std::vector<size_t> order(cands.size());
-  std::iota(order.begin(), order.end(), 0);
-  std::sort(order.begin(), order.end(),
-            [&](size_t x, size_t y) { return cands[x].area_px > cands[y].area_px; });
-  for (size_t oi = 0; oi < order.size(); ++oi) {
-    const size_t i = order[oi];
-    if (!keep[i]) continue;
-    for (size_t oj = oi + 1; oj < order.size(); ++oj) {
-      const size_t j = order[oj];
-      if (!keep[j] || !keep[i]) continue;
-      if (!point_in_quad(cands[i].corners_px, cands[j].centroid_px)) continue;
-      ++out.merged;
-      if (paper_level(*img, cands[j].corners_px, nullptr, 0.8, scratch) >
-          paper_level(*img, cands[i].corners_px, &cands[j].corners_px, 0.8, scratch) +
-              options_.min_contrast * 0.5) {
-        keep[i] = 0;
-      } else {
-        keep[j] = 0;
-      }
-    }
-  }
-  for (size_t i = 0; i < cands.size(); ++i) {
-    if (!keep[i]) continue;
-    LabelQuad q = cands[i];
+  // inside a clearly larger one is either the label on its box (brighter than the box) or printing
+  // inside a label (not brighter → drop the printing). For a box with a brighter quad inside, the
+  // label is the paper inside the box, found at full resolution (find_inner_label): at detection
+  // resolution a label with a printed frame or dense print falls apart into pieces, and a piece
+  // must not stand in for the label. When no paper outline is found, the inner quad stays.
+  auto to_full = [s](LabelQuad q) {
     // Pixel centres: full = (small + 0.5) / s - 0.5.
     for (auto& p : q.corners_px)
       p = (p + cv::Point2d(0.5, 0.5)) * (1.0 / s) - cv::Point2d(0.5, 0.5);
     q.centroid_px = (q.centroid_px + cv::Point2d(0.5, 0.5)) * (1.0 / s) - cv::Point2d(0.5, 0.5);
     q.area_px /= s * s;
+    return q;
+  };
+  const int close_full = std::max(2, static_cast<int>(kCloseRadius / s));
+  std::vector<size_t> order(cands.size());
+  std::iota(order.begin(), order.end(), 0);
+  std::sort(order.begin(), order.end(),
+            [&](size_t x, size_t y) { return cands[x].area_px > cands[y].area_px; });
+  std::vector<LabelQuad> full(cands.size());
+  std::vector<char> resolved(cands.size(), 0);  // full[i] already holds the final quad
+  for (size_t oi = 0; oi < order.size(); ++oi) {
+    const size_t i = order[oi];
+    if (!keep[i]) continue;
+    std::vector<size_t> brighter;
+    for (size_t oj = oi + 1; oj < order.size(); ++oj) {
+      const size_t j = order[oj];
+      if (!keep[j]) continue;
+      if (!point_in_quad(cands[i].corners_px, cands[j].centroid_px)) continue;
+      ++out.merged;
+      if (paper_level(*img, cands[j].corners_px, nullptr, 0.8, scratch) >
+          paper_level(*img, cands[i].corners_px, &cands[j].corners_px, 0.8, scratch) +
+              options_.min_contrast * 0.5) {
+        brighter.push_back(j);
+      } else {
+        keep[j] = 0;
+      }
+    }
+    if (brighter.empty()) continue;
+    // i is a box carrying a label.
+    keep[i] = 0;
+    LabelQuad paper;
+    if (!find_inner_label(gray, to_full(cands[i]), options_, close_full, paper)) continue;
+    // Brighter quads inside the paper outline are pieces of it (or the label itself): the paper
+    // outline replaces them all.
+    size_t host = cands.size();
+    for (size_t j : brighter) {
+      if (point_in_quad(paper.corners_px, to_full(cands[j]).centroid_px)) {
+        keep[j] = 0;
+        host = j;
+      }
+    }
+    if (host == cands.size()) continue;  // the paper found is none of them: keep what MSER gave
+    keep[host] = 1;
+    full[host] = paper;
+    resolved[host] = 1;
+  }
+  for (size_t i = 0; i < cands.size(); ++i) {
+    if (!keep[i]) continue;
+    if (resolved[i]) {
+      out.quads.push_back(full[i]);
+      continue;
+    }
+    LabelQuad q = to_full(cands[i]);
     LabelQuad inner;
-    if (find_inner_label(gray, q, options_, std::max(2, static_cast<int>(kCloseRadius / s)),
-                         inner)) {
+    if (find_inner_label(gray, q, options_, close_full, inner)) {
       q = inner;
       ++out.merged;
     }

@@ -61,18 +61,17 @@ Totals run_scenes(const RigGeometry& rig, const PipelineOptions& options, std::u
 }  // namespace
 
 // Regression guards: what this cut of the pipeline reaches on these scenes (measured on
-// 2026-12-15: close recall 0.868, precision 1.000, centroid 0.091 mm, normal 0.16 deg, in-plane
-// 2.77 deg (one near-square label with its axes swapped); paper recall 0.846, precision 0.971,
-// centroid 1.12 mm, normal 1.68 deg, in-plane 0.32 deg), with margin. They catch a regression;
-// they are not the product's targets.
+// 2026-12-15: close recall 0.947, precision 1.000, centroid 0.038 mm, normal 0.15 deg, in-plane
+// 0.04 deg; paper recall 0.872, precision 0.971, centroid 0.49 mm, normal 1.58 deg, in-plane
+// 0.24 deg), with margin. They catch a regression; they are not the product's targets.
 TEST_CASE("accuracy: close geometry, fast method", "[accuracy]") {
   const Totals t = run_scenes(RigGeometry::close(), PipelineOptions{}, 9100, 3);
-  CHECK(t.recall() >= 0.80);
+  CHECK(t.recall() >= 0.85);
   CHECK(t.precision() >= 0.95);
   CHECK(t.best_valid == t.scenes);
-  CHECK(t.centroid_mean() <= 0.3);
+  CHECK(t.centroid_mean() <= 0.2);
   CHECK(t.normal_mean() <= 0.4);
-  CHECK(t.in_plane_mean() <= 5.0);
+  CHECK(t.in_plane_mean() <= 0.5);
 }
 
 TEST_CASE("accuracy: paper geometry, fast method", "[accuracy]") {
@@ -80,7 +79,7 @@ TEST_CASE("accuracy: paper geometry, fast method", "[accuracy]") {
   CHECK(t.recall() >= 0.80);
   CHECK(t.precision() >= 0.93);
   CHECK(t.best_valid == t.scenes);
-  CHECK(t.centroid_mean() <= 2.0);
+  CHECK(t.centroid_mean() <= 1.5);
   CHECK(t.normal_mean() <= 3.0);
   CHECK(t.in_plane_mean() <= 1.0);
 }
