@@ -89,6 +89,7 @@ struct EdgeFit {
   Line line;
   double rms_px = 0;
   int inliers = 0;
+  int profiles = 0;
   double blur_px = 0;  // 0 when it could not be measured
 };
 
@@ -246,6 +247,7 @@ EdgeFit fit_edge(const cv::Mat& gray, const CameraModel& cam, const cv::Point2d&
   fit.ok = true;
   fit.line = line;
   fit.inliers = n;
+  fit.profiles = profiles;
   fit.rms_px = std::sqrt(ss / n);
 
   // Mean derivative profile aligned on the fitted line; its second moment is the edge blur.
@@ -360,6 +362,8 @@ QuadRefinement refine_quad_edges(const cv::Mat& gray, const std::array<cv::Point
     }
     out.edge_rms_px[i] = fits[i].rms_px;
     out.edge_points += fits[i].inliers;
+    out.edge_support[i] =
+        fits[i].profiles > 0 ? static_cast<double>(fits[i].inliers) / fits[i].profiles : 0.0;
     if (fits[i].blur_px > 0) {
       blur_sum += fits[i].blur_px;
       ++blur_n;

@@ -40,6 +40,9 @@ struct QuadRefinement {
   std::array<double, 4> edge_rms_px{};
   /// Inlier edge points over all four sides.
   int edge_points = 0;
+  /// Per side: inlier edge points over the profiles sampled (1 = the whole side is an edge;
+  /// an occluded or out-of-image stretch lowers it).
+  std::array<double, 4> edge_support{};
   /// Edge blur: Gaussian sigma of the outline's mean edge profile (px, includes the pixel
   /// footprint and interpolation). Comparable between two cameras of similar pixel size.
   double edge_blur_px = 0;

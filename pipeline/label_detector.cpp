@@ -195,8 +195,11 @@ bool point_in_quad(const std::array<cv::Point2d, 4>& c, const cv::Point2d& p) {
 // small, densely printed label may not survive as a region of its own. Inside every kept quad,
 // the paper (brighter than cardboard) is separated by Otsu's threshold at full resolution; when
 // it forms a clearly smaller quad whose paper level stands out from the rest, that is the label.
+// `paper_over_band` (when given) receives the paper level minus the level of the band just inside
+// the outline: near 0 for a label, the label's contrast for a box.
 bool find_inner_label(const cv::Mat& gray, const LabelQuad& outer, const DetectionOptions& o,
-                      int close_px, LabelQuad& inner) {
+                      int close_px, LabelQuad& inner, double* paper_over_band = nullptr) {
+  if (paper_over_band != nullptr) *paper_over_band = 0;
   std::array<cv::Point, 4> pts{};
   for (int i = 0; i < 4; ++i) {
     pts[i] = cv::Point(cvRound(outer.corners_px[i].x), cvRound(outer.corners_px[i].y));
@@ -242,6 +245,9 @@ bool find_inner_label(const cv::Mat& gray, const LabelQuad& outer, const Detecti
   };
   const int box_level = quantile(ring_hist, n_ring, 0.5);
   const int paper = quantile(hist, n, 0.95);
+  // A label's band may carry print (a frame, a barcode at the edge), but paper shows through in
+  // much of it; a box's band is cardboard all round.
+  if (paper_over_band != nullptr) *paper_over_band = paper - quantile(ring_hist, n_ring, 0.75);
   if (paper - box_level < 0.5 * o.min_contrast) return false;
   const int thr = (box_level + paper) / 2;
   cv::Mat bright;
@@ -494,9 +500,15 @@ LabelDetections LabelDetector::detect(const cv::Mat& gray) {
     }
     LabelQuad q = to_full(cands[i]);
     LabelQuad inner;
-    if (find_inner_label(gray, q, options_, close_full, inner)) {
+    double paper_over_band = 0;
+    if (find_inner_label(gray, q, options_, close_full, inner, &paper_over_band)) {
       q = inner;
       ++out.merged;
+    } else if (q.cut_corner && paper_over_band >= options_.min_contrast) {
+      // A "cut corner" with cardboard along the outline and paper inside is a box with another
+      // box over one of its corners (and its label not made out), not a label.
+      ++out.rejected_contrast;
+      continue;
     }
     out.quads.push_back(q);
   }

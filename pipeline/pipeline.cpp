@@ -28,6 +28,11 @@ double ms_since(Clock::time_point t) {
 constexpr double kFeatureSigmaPx = 0.3;
 // Assumed disparity noise of a refined label corner.
 constexpr double kCornerSigmaPx = 0.15;
+// An outline re-found in the other image must be an edge along this share of every side (an
+// occluded or out-of-image stretch of a side is not).
+constexpr double kMinTransferredSupport = 0.85;
+// A plane keeps each consistent stereo corner within this many depth sigmas (+0.5 mm).
+constexpr double kCornerAgreementSigmas = 6.0;
 // Corners of a real label meet at right angles: |cos| of the worst 3D corner angle, at most.
 constexpr double kMaxCornerCos = 0.3;
 // Rejecting labels whose corners disagree between the images (an occlusion test) cost far more
@@ -239,12 +244,18 @@ bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const Ref
     // in the other (the label in one, its box or a piece of it in the other). Carry each outline
     // through the feature plane into the other image and look for it there with the edge
     // refiner; keep whichever pairing becomes consistent.
+    auto whole_outline = [&](const QuadRefinement& q, cv::Size size) {
+      if (!q.ok || !quad_inside(q.corners_px, size, o.detection.border_margin_px)) return false;
+      for (double sup : q.edge_support)
+        if (sup < kMinTransferredSupport) return false;
+      return true;
+    };
     if (count_bad() >= 2 && o.refine.edges) {
       std::array<cv::Point2d, 4> guess{};
       bool fixed = false;
       if (transfer_corners(calib, plane, lq.normalised, true, guess)) {
         const QuadRefinement q = refine_quad_edges(rg, guess, calib.M2, calib.D2, edge_options);
-        if (q.ok) {
+        if (whole_outline(q, rg.size())) {
           const auto old_px = right_px;
           const auto old_norm = right_norm;
           right_px = q.corners_px;
@@ -258,7 +269,7 @@ bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const Ref
       }
       if (!fixed && transfer_corners(calib, plane, right_norm, false, guess)) {
         const QuadRefinement q = refine_quad_edges(lg, guess, calib.M1, calib.D1, edge_options);
-        if (q.ok) {
+        if (whole_outline(q, lg.size())) {
           const RefinedQuad old = lq;
           lq.quad.corners_px = q.corners_px;
           lq.normalised = q.corners_normalised;
@@ -270,6 +281,7 @@ bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const Ref
     // One inconsistent pair is usually one corner badly localised in one image (weak edge, print
     // near the corner); two or more mean the outline is not the label's (occlusion).
     std::vector<cv::Vec3d> Xc;
+    std::vector<cv::Point2d> Xc_left;  // the left normalised corner of each Xc
     int bad = 0;
     for (int k = 0; k < 4; ++k) {
       const cv::Point2d l_px = to_pixels(calib.M1, lq.normalised[k]);
@@ -281,6 +293,7 @@ bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const Ref
       cv::Vec3d X;
       if (!triangulate_midpoint(calib, lq.normalised[k], right_norm[k], X)) return false;
       Xc.push_back(X);
+      Xc_left.push_back(lq.normalised[k]);
     }
     if (bad >= 2 && kRejectInconsistentCorners) return false;
     cv::Vec3d cc(0, 0, 0);
@@ -303,9 +316,24 @@ bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const Ref
           corner_fit.rms_mm > o.reconstruction.plane_inlier_sigma * corner_sigma ||
           max_cos > kMaxCornerCos) {
         Xc.clear();  // inconsistent corners: the feature plane alone
+        Xc_left.clear();
       }
     }
-    if (!Xc.empty() && std::abs(plane.distance(cc)) > thr) Xc.clear();
+    if (Xc.size() == 4 && std::abs(plane.distance(cc)) > thr) {
+      // Four consistent corners of a right-angled planar outline, and a feature plane elsewhere:
+      // the features matched repeated print. The corners' plane decides which features count.
+      const PlaneFit corner_plane = fit_plane_lsq(Xc, {});
+      if (corner_plane.ok) {
+        plane = corner_plane.plane;
+        inliers.clear();
+        for (const auto& p : pts) {
+          if (std::abs(plane.distance(p)) < thr) inliers.push_back(p);
+        }
+      }
+    } else if (!Xc.empty() && std::abs(plane.distance(cc)) > thr) {
+      Xc.clear();
+      Xc_left.clear();
+    }
     if (o.reconstruction.corner_weight > 0) {
       std::vector<cv::Vec3d> all = inliers;
       std::vector<double> w(all.size(), 1.0);
@@ -316,17 +344,36 @@ bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const Ref
       const PlaneFit combined = fit_plane_lsq(all, w);
       if (combined.ok) plane = combined.plane;
     }
+    // The label's corners, where the left and right outlines agree, pin the plane at four points:
+    // a plane that puts them elsewhere along their rays than their triangulation is wrong.
+    const double corner_depth_sigma = depth_sigma_mm(calib, z_med, kCornerSigmaPx);
+    // Measured along each corner's ray: a plane seen edge-on passes near every corner and still
+    // puts the label's corners far away.
+    auto agrees_with_corners = [&](const Plane& p) {
+      if (Xc.size() < 3 || Xc.size() != Xc_left.size()) return true;
+      int far = 0;
+      for (size_t k = 0; k < Xc.size(); ++k) {
+        cv::Vec3d P;
+        if (!ray_plane(p, Xc_left[k], P)) return false;
+        far += cv::norm(P - Xc[k]) > kCornerAgreementSigmas * corner_depth_sigma + 0.5 ? 1 : 0;
+      }
+      return far < 2;
+    };
     if (o.refine.photometric) {
       const auto t = Clock::now();
       PlaneInLeft initial{plane.normal, plane.offset_mm};
       const PlaneRefinement pr =
           refine_plane_photometric(lg, rg, calib, lq.quad.corners_px, initial, photo_options);
       if (pr.ok) {
-        plane.normal = pr.plane.normal;
-        plane.offset_mm = pr.plane.distance_mm;
+        Plane refined;
+        refined.normal = pr.plane.normal;
+        refined.offset_mm = pr.plane.distance_mm;
+        // The refinement may not leave the stereo corners: when it does, it converged elsewhere.
+        if (agrees_with_corners(refined)) plane = refined;
       }
       refine_ms += ms_since(t);
     }
+    if (!agrees_with_corners(plane)) return false;
   }
 
   std::array<int, 4> order{};
