@@ -62,11 +62,10 @@ TEST_CASE("pipeline: a frontal and a cut-corner label at the close geometry",
               42);
 }
 
-// Known limitation of this cut (docs/pipeline.md, "Known problems"): this tilted label is
-// detected in both images but not reported. Hidden ([.]) rather than [!mayfail], which could never
-// fail: run it with `labelpose_tests_pipeline "[known_gap]"`; unhide it when recall is fixed.
+// Was a known gap (found in both images, not reported) until the edge refiner took the outermost
+// rising edge instead of the strongest one.
 TEST_CASE("pipeline: a label tilted by 25 degrees at the close geometry",
-          "[.][known_gap][pipeline][end_to_end]") {
+          "[pipeline][end_to_end]") {
   check_scene({{{160, 40, 900}, {0.4, -0.2, -1}, -35, 100, 60}}, 42);
 }
 
