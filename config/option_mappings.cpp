@@ -115,6 +115,7 @@ const FieldTable<MatchingOptions>& Mapping<MatchingOptions>::fields() {
       field("min_label_matches", &M::min_label_matches, at_least(3)),
       field("roi_margin_px", &M::roi_margin_px, closed(0, 200)),
       field("centroid_band_px", &M::centroid_band_px, greater_than(0)),
+      field("feature_scale", &M::feature_scale, closed(0.25, 1)),
   };
   return t;
 }

@@ -76,17 +76,30 @@ LabelFeatures extract_label_features(const cv::Mat& gray, const LabelQuad& quad,
   // SIFT discards keypoints within 5 px of the crop border; the margin keeps the label clear.
   const cv::Rect box = label_box(quad, options.roi_margin_px + 5, gray.size());
   if (box.width < 16 || box.height < 16) return f;
-  const cv::Mat crop = gray(box);
   cv::Mat mask = cv::Mat::zeros(box.size(), CV_8UC1);
   fill_label_mask(mask, quad, box.tl(), kMaskShrinkPx);
+  // OpenCV's SIFT doubles its input before the first octave. The features only seed the plane
+  // (corners and the photometric refinement decide it), so a crop halved first gives SIFT the
+  // label at its own resolution and costs a quarter of the time.
+  const double scale = options.feature_scale;
+  cv::Mat crop = gray(box), small_mask = mask;
+  if (scale < 0.999) {
+    cv::resize(gray(box), crop, cv::Size(), scale, scale, cv::INTER_AREA);
+    cv::resize(mask, small_mask, crop.size(), 0, 0, cv::INTER_NEAREST);
+  }
   for (double contrast : {kSiftContrast, kSiftContrast / 3}) {
     auto sift = cv::SIFT::create(options.max_features_per_label, 3, contrast);
     f.keypoints.clear();
-    sift->detectAndCompute(crop, mask, f.keypoints, f.descriptors);
+    sift->detectAndCompute(crop, small_mask, f.keypoints, f.descriptors);
     if (static_cast<int>(f.keypoints.size()) >= options.min_features_per_label) break;
   }
-  for (auto& k : f.keypoints)
-    k.pt += cv::Point2f(static_cast<float>(box.x), static_cast<float>(box.y));
+  const float inv = static_cast<float>(1.0 / scale);
+  for (auto& k : f.keypoints) {
+    // Pixel centres: full = (small + 0.5) / scale - 0.5.
+    k.pt = (k.pt + cv::Point2f(0.5f, 0.5f)) * inv - cv::Point2f(0.5f, 0.5f) +
+           cv::Point2f(static_cast<float>(box.x), static_cast<float>(box.y));
+    k.size *= inv;
+  }
   return f;
 }
 

@@ -122,6 +122,8 @@ Status MatchingOptions::validate() const {
   }
   if (!(centroid_band_px > 0))
     return out_of_range(key(s, "centroid_band_px"), centroid_band_px, "> 0");
+  if (!(feature_scale >= 0.25 && feature_scale <= 1))
+    return out_of_range(key(s, "feature_scale"), feature_scale, "0.25..1");
   return Status::Ok();
 }
 
@@ -168,6 +170,7 @@ PipelineOptions PipelineOptions::paper() {
   o.reconstruction.corner_weight = 0;
   o.refine.edges = false;
   o.refine.photometric = false;
+  o.matching.feature_scale = 1.0;
   o.threads = 1;
   return o;
 }
