@@ -46,12 +46,18 @@ bool ResultsJournal::replaced() const {
 Status ResultsJournal::append(const std::string& json_object) {
   if (fd_ < 0) return Status::Ok();
   const std::string line = json_object + "\n";
+  struct stat before {};
+  const bool sized = ::fstat(fd_, &before) == 0;
   std::size_t done = 0;
   while (done < line.size()) {
     const ssize_t n = ::write(fd_, line.data() + done, line.size() - done);
     if (n < 0) {
       if (errno == EINTR) continue;
-      return Status::Fail("journal '" + path_ + "': " + std::strerror(errno));
+      const std::string why = std::strerror(errno);
+      // A line cut short by a full disk or a size limit is taken back: the journal only ever
+      // holds whole lines (the next one would otherwise be glued onto the fragment).
+      if (done > 0 && sized) (void)::ftruncate(fd_, before.st_size);
+      return Status::Fail("journal '" + path_ + "': " + why);
     }
     done += static_cast<std::size_t>(n);
   }

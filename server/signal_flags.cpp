@@ -29,6 +29,9 @@ void install_signal_flags() {
   set_handler(SIGINT, on_stop_signal);
   set_handler(SIGHUP, on_reload_signal);
   set_handler(SIGPIPE, SIG_IGN);
+  // A file size limit (LimitFSIZE=, ulimit -f) makes a journal or image write fail with EFBIG,
+  // reported like a full disk, instead of killing the daemon.
+  set_handler(SIGXFSZ, SIG_IGN);
 }
 
 bool stop_requested() { return g_stop.load(); }

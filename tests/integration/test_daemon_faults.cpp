@@ -12,6 +12,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <catch2/catch.hpp>
 #include <cstring>
 #include <filesystem>
@@ -369,6 +370,39 @@ TEST_CASE("fault: a journal that cannot be written is reported, the PLC is still
   CHECK(daemon.count_log("not journaled") == 1);
   for (std::uint16_t id = 1; id <= 3; ++id)
     CHECK(daemon.count_log("request " + std::to_string(id) + ": ") == 1);
+}
+
+TEST_CASE("fault: a file size limit (EFBIG, SIGXFSZ) fails writes, never the daemon",
+          "[integration][threads]") {
+  TempDir dir;
+  write_scene(dir.path(), three_labels());
+  // 16 blocks of 512 bytes (dash's unit): no annotated image fits, a few journal lines do.
+  const std::vector<std::string> wrapper = {"sh", "-c", "ulimit -f 16 && exec \"$0\" \"$@\""};
+  DaemonProcess daemon(dir.path());
+  REQUIRE(daemon.start(write_config(dir.path(), "d.yaml"), {}, true, wrapper));
+  PlcClient plc(daemon.port());
+  std::uint16_t id = 1;
+  for (; id <= 20 && daemon.count_log("not journaled") == 0; ++id) {
+    const auto v = plc.run(kLocate, 0, id);
+    REQUIRE(v);
+    CHECK(v->status == code(PlcStatus::kOk));
+    REQUIRE(daemon.wait_log("request " + std::to_string(id) + ": ", seconds(10)));
+  }
+  INFO(daemon.log());
+  CHECK(daemon.count_log("not journaled") == 1);
+  CHECK(daemon.log().find("File too large") != std::string::npos);
+  CHECK(daemon.log().find("diagnostics: cannot write") != std::string::npos);
+  // Every line that was written is whole (a line cut by the limit is taken back), and the
+  // daemon still serves and stops cleanly.
+  const auto lines = journal_lines(dir.file("journal.jsonl"));
+  CHECK(lines.size() >= 1);
+  std::ifstream raw(dir.file("journal.jsonl"));
+  const std::string text((std::istreambuf_iterator<char>(raw)), {});
+  CHECK(static_cast<std::size_t>(std::count(text.begin(), text.end(), '\n')) == lines.size());
+  CHECK((text.empty() || text.back() == '\n'));
+  CHECK(plc.run(kLocate, 0, id)->status == code(PlcStatus::kOk));
+  daemon.send_signal(SIGTERM);
+  CHECK(daemon.wait_exit(seconds(10)) == 0);
 }
 
 TEST_CASE("fault: the journal removed or rotated while running: a new file, nothing after lost",
