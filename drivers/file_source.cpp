@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <new>
 #include <opencv2/imgcodecs.hpp>
 #include <sstream>
 
@@ -40,6 +41,21 @@ std::string json_escape(const std::string& s) {
     }
   }
   return out;
+}
+
+// cv::imread returns an empty Mat for most bad files but throws for some (a header whose size
+// exceeds OpenCV's limits, found by tests/fuzz/fuzz_image), and a decoder may run out of memory.
+// Either would end the camera thread, so both become an empty image with the reason in `why`.
+cv::Mat read_image(const std::string& path, int mode, std::string& why) {
+  why.clear();
+  try {
+    return cv::imread(path, mode);
+  } catch (const cv::Exception& e) {
+    why = ": " + e.err;
+  } catch (const std::bad_alloc&) {
+    why = ": out of memory while decoding";
+  }
+  return {};
 }
 
 }  // namespace
@@ -137,13 +153,14 @@ GrabResult FileSource::grab(std::chrono::milliseconds /*timeout*/) {
   const auto& [left_path, right_path] = pairs_[next_++];
   const int mode = options_.color ? cv::IMREAD_COLOR : cv::IMREAD_GRAYSCALE;
   StereoFrame frame;
-  frame.left.image = cv::imread(left_path, mode);
+  std::string why;
+  frame.left.image = read_image(left_path, mode, why);
   if (frame.left.image.empty()) {
-    return GrabError{GrabErrorCode::kIo, "files: cannot read image '" + left_path + "'"};
+    return GrabError{GrabErrorCode::kIo, "files: cannot read image '" + left_path + "'" + why};
   }
-  frame.right.image = cv::imread(right_path, mode);
+  frame.right.image = read_image(right_path, mode, why);
   if (frame.right.image.empty()) {
-    return GrabError{GrabErrorCode::kIo, "files: cannot read image '" + right_path + "'"};
+    return GrabError{GrabErrorCode::kIo, "files: cannot read image '" + right_path + "'" + why};
   }
   frame.sequence = ++sequence_;
   frame.left.frame_id = frame.right.frame_id = frame.sequence;
