@@ -5,8 +5,11 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <new>
 #include <numbers>
 #include <opencv2/core/persistence.hpp>
+
+#include "pipeline/small_matrix.hpp"
 
 namespace labelpose {
 
@@ -99,14 +102,16 @@ Result<RigidTransform> read_robot_from_cam(const std::string& source, int flags,
     if (!fs.isOpened()) return Error{path + ": not an OpenCV FileStorage YAML/XML file"};
     cv::FileNode n = fs["robot_from_cam"];
     if (n.empty()) return Error{path + ": missing key 'robot_from_cam'"};
-    n >> m;
-    if (m.empty()) return Error{path + ": robot_from_cam: not an opencv-matrix"};
+    if (auto st = read_small_matrix(n, "robot_from_cam", 4, m); !st)
+      return Error{path + ": " + st.error()};
     cv::FileNode units = fs["units"];
     if (!units.empty() && (!units.isString() || static_cast<std::string>(units) != "mm")) {
       return Error{path + ": units: only 'mm' is supported"};
     }
   } catch (const cv::Exception& e) {
     return Error{path + ": cannot parse robot_from_cam: " + e.msg};
+  } catch (const std::bad_alloc&) {
+    return Error{path + ": cannot parse robot_from_cam: out of memory"};
   }
   if (m.total() != 16) {
     return Error{path + ": robot_from_cam: expected 4x4, got " + std::to_string(m.rows) + "x" +

@@ -4,7 +4,10 @@
 
 #include <cmath>
 #include <filesystem>
+#include <new>
 #include <opencv2/core/persistence.hpp>
+
+#include "pipeline/small_matrix.hpp"
 
 namespace labelpose {
 namespace {
@@ -90,8 +93,7 @@ Result<StereoCalibration> read_calibration(const std::string& source, int flags,
       cv::FileNode n = fs[key];
       if (n.empty()) return Status::Fail(std::string("missing key '") + key + "'");
       cv::Mat m;
-      n >> m;
-      if (m.empty()) return Status::Fail(std::string(key) + ": not an opencv-matrix");
+      if (auto st = read_small_matrix(n, key, 16, m); !st) return st;
       m.convertTo(m, CV_64F);
       if (rows > 0 && (m.rows * m.cols != rows * cols)) {
         return Status::Fail(std::string(key) + ": expected " + std::to_string(rows) + "x" +
@@ -125,6 +127,8 @@ Result<StereoCalibration> read_calibration(const std::string& source, int flags,
     }
   } catch (const cv::Exception& e) {
     return Error{path + ": cannot parse calibration: " + e.msg};
+  } catch (const std::bad_alloc&) {
+    return Error{path + ": cannot parse calibration: out of memory"};
   }
   if (auto s = validate(c); !s) return Error{path + ": " + s.error()};
   return c;

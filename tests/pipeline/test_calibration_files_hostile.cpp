@@ -1,0 +1,62 @@
+// SPDX-License-Identifier: Apache-2.0
+// Calibration and robot_from_cam files that once crashed or exhausted memory (tests/fuzz finds).
+#include <catch2/catch.hpp>
+#include <string>
+
+#include "pipeline/rigid_transform.hpp"
+#include "pipeline/stereo_calibration.hpp"
+
+namespace {
+
+/// A valid sample calibration whose key `key` claims rows x cols elements.
+std::string calibration_with(const std::string& key, const std::string& rows,
+                             const std::string& cols) {
+  auto matrix = [&](const std::string& k, const char* r, const char* c, const char* data) {
+    const bool hit = k == key;
+    return k + ": !!opencv-matrix\n   rows: " + (hit ? rows : r) +
+           "\n   cols: " + (hit ? cols : c) + "\n   dt: d\n   data: [" + data + "]\n";
+  };
+  return "%YAML:1.0\n---\n" + matrix("M1", "3", "3", "1000, 0, 640, 0, 1000, 480, 0, 0, 1") +
+         matrix("D1", "1", "5", "0, 0, 0, 0, 0") +
+         matrix("M2", "3", "3", "1000, 0, 640, 0, 1000, 480, 0, 0, 1") +
+         matrix("D2", "1", "5", "0, 0, 0, 0, 0") +
+         matrix("R", "3", "3", "1, 0, 0, 0, 1, 0, 0, 0, 1") + matrix("T", "3", "1", "-100, 0, 0");
+}
+
+}  // namespace
+
+TEST_CASE("a calibration matrix claiming a huge size is refused before OpenCV allocates it",
+          "[pipeline]") {
+  REQUIRE(labelpose::parse_stereo_calibration(calibration_with("", "", ""), "c.yaml").ok());
+  // fuzz_calibration's find: D1 with 100000 x 100000 doubles made OpenCV ask for 80 GB, and the
+  // std::bad_alloc escaped the loader (the daemon would have died on a SIGHUP).
+  const auto huge =
+      labelpose::parse_stereo_calibration(calibration_with("D1", "100000", "100000"), "c.yaml");
+  REQUIRE_FALSE(huge.ok());
+  CHECK(huge.error() == "c.yaml: D1: rows must be an integer 1..16");
+  const auto negative =
+      labelpose::parse_stereo_calibration(calibration_with("M2", "3", "-3"), "c.yaml");
+  REQUIRE_FALSE(negative.ok());
+  CHECK(negative.error() == "c.yaml: M2: cols must be an integer 1..16");
+  const auto text_rows =
+      labelpose::parse_stereo_calibration(calibration_with("T", "three", "1"), "c.yaml");
+  REQUIRE_FALSE(text_rows.ok());
+  CHECK(text_rows.error() == "c.yaml: T: rows must be an integer 1..16");
+}
+
+TEST_CASE("robot_from_cam must be a small opencv-matrix", "[pipeline]") {
+  const std::string ok =
+      "%YAML:1.0\nrobot_from_cam: !!opencv-matrix\n  rows: 4\n  cols: 4\n  dt: d\n"
+      "  data: [1, 0, 0, 1, 0, 1, 0, 2, 0, 0, 1, 3, 0, 0, 0, 1]\n";
+  REQUIRE(labelpose::parse_robot_from_cam(ok, "r.yaml").ok());
+  const auto huge = labelpose::parse_robot_from_cam(
+      "%YAML:1.0\nrobot_from_cam: !!opencv-matrix\n  rows: 65536\n  cols: 65536\n  dt: d\n"
+      "  data: [1]\n",
+      "r.yaml");
+  REQUIRE_FALSE(huge.ok());
+  CHECK(huge.error() == "r.yaml: robot_from_cam: rows must be an integer 1..4");
+  const auto scalar = labelpose::parse_robot_from_cam("%YAML:1.0\nrobot_from_cam: 5\n", "r.yaml");
+  REQUIRE_FALSE(scalar.ok());
+  CHECK(scalar.error() == "r.yaml: robot_from_cam: not an opencv-matrix");
+  CHECK_FALSE(labelpose::parse_robot_from_cam("", "r.yaml").ok());
+}
