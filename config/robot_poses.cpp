@@ -4,6 +4,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -31,11 +32,17 @@ std::string scalar(const std::string& path, const YAML::Node& n, const char* key
 double number(const std::string& path, const YAML::Node& map, const char* key) {
   const YAML::Node v = map[key];
   if (!v) throw PoseError(where(path, map) + ": pose lacks key '" + key + "'");
+  double value = 0;
   try {
-    return v.as<double>();
+    value = v.as<double>();
   } catch (const YAML::Exception&) {
     throw PoseError(where(path, v) + ": " + key + ": expected a number");
   }
+  // YAML spells NaN and infinity as .nan and .inf; a pose holding one would poison the solve
+  // (found by tests/fuzz/fuzz_robot_poses).
+  if (!std::isfinite(value))
+    throw PoseError(where(path, v) + ": " + key + ": expected a finite number, not " + v.Scalar());
+  return value;
 }
 
 std::vector<RigidTransform> decode_poses(const std::string& path, const YAML::Node& root) {

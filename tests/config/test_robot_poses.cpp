@@ -44,4 +44,10 @@ TEST_CASE("robot poses: errors are one line with file, line and key", "[config]"
   CHECK(error_of("convention: matrix\nposes: [{matrix: [1, 2]}]\n") ==
         "poses.yaml:2: matrix: expected 16 numbers (row-major 4x4)");
   CHECK(error_of("poses: [\n").rfind("poses.yaml:", 0) == 0);
+  // fuzz_robot_poses' find: .nan and .inf are numbers to YAML and were accepted as positions.
+  CHECK(error_of(
+            "convention: fanuc_wpr\nposes:\n  - {x: 500, y: 0, z: .NAN, w: 180, p: 0, r: 97}\n") ==
+        "poses.yaml:3: z: expected a finite number, not .NAN");
+  CHECK(error_of("convention: kuka_abc\nposes:\n  - {x: 1, y: 2, z: 3, a: -.inf, b: 0, c: 0}\n") ==
+        "poses.yaml:3: a: expected a finite number, not -.inf");
 }
