@@ -29,6 +29,8 @@ constexpr double kProfileStepPx = 0.25;
 constexpr double kWindowPx = 3.0;
 // Half-width of the centroid window (px): about two blur sigmas of a typical edge.
 constexpr double kCentroidPx = 1.25;
+// An edge point this close to its side's fitted line supports the side (px).
+constexpr double kSupportPx = 0.5;
 // An outline peak must reach this fraction of the strongest rising edge in its profile's band.
 constexpr double kOutlinePeakFraction = 0.35;
 
@@ -90,6 +92,7 @@ struct EdgeFit {
   double rms_px = 0;
   int inliers = 0;
   int profiles = 0;
+  int on_line = 0;  // edge points within kSupportPx of the line
   double blur_px = 0;  // 0 when it could not be measured
 };
 
@@ -237,16 +240,20 @@ EdgeFit fit_edge(const cv::Mat& gray, const CameraModel& cam, const cv::Point2d&
     line = fit_line(pts, keep);
   }
   double ss = 0;
-  int n = 0;
+  int n = 0, on_line = 0;
   for (size_t i = 0; i < pts.size(); ++i) {
-    if (!keep[i]) continue;
     const double r = line.normal.x * pts[i].x + line.normal.y * pts[i].y - line.d;
+    // Support: the edge within a fixed distance of the line, independent of how tight the
+    // adaptive inlier threshold got on a clean edge.
+    on_line += std::abs(r) <= kSupportPx ? 1 : 0;
+    if (!keep[i]) continue;
     ss += r * r;
     ++n;
   }
   fit.ok = true;
   fit.line = line;
   fit.inliers = n;
+  fit.on_line = on_line;
   fit.profiles = profiles;
   fit.rms_px = std::sqrt(ss / n);
 
@@ -363,7 +370,7 @@ QuadRefinement refine_quad_edges(const cv::Mat& gray, const std::array<cv::Point
     out.edge_rms_px[i] = fits[i].rms_px;
     out.edge_points += fits[i].inliers;
     out.edge_support[i] =
-        fits[i].profiles > 0 ? static_cast<double>(fits[i].inliers) / fits[i].profiles : 0.0;
+        fits[i].profiles > 0 ? static_cast<double>(fits[i].on_line) / fits[i].profiles : 0.0;
     if (fits[i].blur_px > 0) {
       blur_sum += fits[i].blur_px;
       ++blur_n;

@@ -40,8 +40,8 @@ struct QuadRefinement {
   std::array<double, 4> edge_rms_px{};
   /// Inlier edge points over all four sides.
   int edge_points = 0;
-  /// Per side: inlier edge points over the profiles sampled (1 = the whole side is an edge;
-  /// an occluded or out-of-image stretch lowers it).
+  /// Per side: share of the profiles sampled whose edge lies within 0.5 px of the fitted line
+  /// (1 = the whole side is one straight edge; an occluded or out-of-image stretch lowers it).
   std::array<double, 4> edge_support{};
   /// Edge blur: Gaussian sigma of the outline's mean edge profile (px, includes the pixel
   /// footprint and interpolation). Comparable between two cameras of similar pixel size.

@@ -31,6 +31,8 @@ constexpr double kCornerSigmaPx = 0.15;
 // An outline re-found in the other image must be an edge along this share of every side (an
 // occluded or out-of-image stretch of a side is not).
 constexpr double kMinTransferredSupport = 0.85;
+// The same for an outline found by the detector.
+constexpr double kMinSideSupport = 0.85;
 // A plane keeps each consistent stereo corner within this many depth sigmas (+0.5 mm).
 constexpr double kCornerAgreementSigmas = 6.0;
 // Corners of a real label meet at right angles: |cos| of the worst 3D corner angle, at most.
@@ -135,6 +137,7 @@ std::vector<RefinedQuad> Pipeline::Impl::refine(const cv::Mat& gray, const Label
   const cv::Matx33d& M = left ? calib.M1 : calib.M2;
   const cv::Mat& D = left ? calib.D1 : calib.D2;
   std::vector<RefinedQuad> out(det.quads.size());
+  std::vector<char> partly_hidden(det.quads.size(), 0);
   const bool fast = options.method == PipelineMethod::fast;
   parallel(static_cast<int>(out.size()), options.threads, [&](int i) {
     RefinedQuad& r = out[i];
@@ -146,6 +149,14 @@ std::vector<RefinedQuad> Pipeline::Impl::refine(const cv::Mat& gray, const Label
         r.quad.corners_px = q.corners_px;
         r.normalised = q.corners_normalised;
         have_normalised = true;
+        // A side that is not one straight edge along most of its length has something over it
+        // (an occluding box's corner): not a fully visible label. A cut corner shortens the two
+        // sides that meet there (side k runs from corner k to k+1).
+        for (int k = 0; k < 4; ++k) {
+          const int cut = r.quad.cut_index;
+          const bool shortened = cut >= 0 && (k == cut || (k + 1) % 4 == cut);
+          if (!shortened && q.edge_support[k] < kMinSideSupport) partly_hidden[i] = 1;
+        }
       } else {
         refine_corners_subpix(gray, r.quad, options.detection.corner_window_px);
       }
@@ -159,7 +170,8 @@ std::vector<RefinedQuad> Pipeline::Impl::refine(const cv::Mat& gray, const Label
     }
     r.quad.centroid_px = cv::Point2d(0, 0);
     for (const auto& p : r.quad.corners_px) r.quad.centroid_px += 0.25 * p;
-    r.ok = quad_inside(r.quad.corners_px, gray.size(), options.detection.border_margin_px);
+    r.ok = !partly_hidden[i] &&
+           quad_inside(r.quad.corners_px, gray.size(), options.detection.border_margin_px);
   });
   return out;
 }

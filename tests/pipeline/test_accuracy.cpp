@@ -61,9 +61,9 @@ Totals run_scenes(const RigGeometry& rig, const PipelineOptions& options, std::u
 }  // namespace
 
 // Regression guards: what this cut of the pipeline reaches on these scenes (measured on
-// 2026-12-15: close recall 0.947, precision 1.000, centroid 0.038 mm, normal 0.15 deg, in-plane
-// 0.04 deg; paper recall 0.872, precision 0.971, centroid 0.49 mm, normal 1.58 deg, in-plane
-// 0.24 deg), with margin. They catch a regression; they are not the product's targets.
+// 2026-12-15: close recall 0.921, precision 1.000, centroid 0.038 mm, normal 0.15 deg, in-plane
+// 0.04 deg; paper recall 0.846, precision 1.000, centroid 0.40 mm, normal 1.45 deg, in-plane
+// 0.22 deg), with margin. They catch a regression; they are not the product's targets.
 TEST_CASE("accuracy: close geometry, fast method", "[accuracy]") {
   const Totals t = run_scenes(RigGeometry::close(), PipelineOptions{}, 9100, 3);
   CHECK(t.recall() >= 0.85);
@@ -77,7 +77,7 @@ TEST_CASE("accuracy: close geometry, fast method", "[accuracy]") {
 TEST_CASE("accuracy: paper geometry, fast method", "[accuracy]") {
   const Totals t = run_scenes(RigGeometry::paper(), PipelineOptions{}, 9200, 3);
   CHECK(t.recall() >= 0.80);
-  CHECK(t.precision() >= 0.93);
+  CHECK(t.precision() >= 0.95);
   CHECK(t.best_valid == t.scenes);
   CHECK(t.centroid_mean() <= 1.5);
   CHECK(t.normal_mean() <= 3.0);
