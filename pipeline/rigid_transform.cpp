@@ -10,6 +10,7 @@
 #include <opencv2/core/persistence.hpp>
 
 #include "pipeline/small_matrix.hpp"
+#include "pipeline/storage_text_check.hpp"
 
 namespace labelpose {
 
@@ -129,11 +130,13 @@ Result<RigidTransform> load_robot_from_cam(const std::string& path) {
   if (!std::filesystem::is_regular_file(path)) {
     return Error{path + ": robot_from_cam file not found or not a regular file"};
   }
+  if (auto st = check_storage_file(path); !st) return Error{st.error()};
   return read_robot_from_cam(path, 0, path);
 }
 
 Result<RigidTransform> parse_robot_from_cam(const std::string& text, const std::string& name) {
   if (text.empty()) return Error{name + ": empty robot_from_cam text"};
+  if (auto st = check_storage_text(text); !st) return Error{name + ": " + st.error()};
   return read_robot_from_cam(text, cv::FileStorage::MEMORY, name);
 }
 

@@ -8,6 +8,7 @@
 #include <opencv2/core/persistence.hpp>
 
 #include "pipeline/small_matrix.hpp"
+#include "pipeline/storage_text_check.hpp"
 
 namespace labelpose {
 namespace {
@@ -140,12 +141,14 @@ Result<StereoCalibration> load_stereo_calibration(const std::string& path) {
   if (!std::filesystem::is_regular_file(path)) {
     return Error{path + ": calibration file not found or not a regular file"};
   }
+  if (auto st = check_storage_file(path); !st) return Error{st.error()};
   return read_calibration(path, 0, path);
 }
 
 Result<StereoCalibration> parse_stereo_calibration(const std::string& text,
                                                    const std::string& name) {
   if (text.empty()) return Error{name + ": empty calibration text"};
+  if (auto st = check_storage_text(text); !st) return Error{name + ": " + st.error()};
   return read_calibration(text, cv::FileStorage::MEMORY, name);
 }
 

@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: Apache-2.0
 // Calibration and robot_from_cam files that once crashed or exhausted memory (tests/fuzz finds).
 #include <catch2/catch.hpp>
+#include <filesystem>
+#include <fstream>
 #include <string>
 
 #include "pipeline/rigid_transform.hpp"
@@ -59,4 +61,24 @@ TEST_CASE("robot_from_cam must be a small opencv-matrix", "[pipeline]") {
   REQUIRE_FALSE(scalar.ok());
   CHECK(scalar.error() == "r.yaml: robot_from_cam: not an opencv-matrix");
   CHECK_FALSE(labelpose::parse_robot_from_cam("", "r.yaml").ok());
+}
+
+TEST_CASE("truncated XML and NUL bytes are refused before OpenCV's parser sees them",
+          "[pipeline]") {
+  // fuzz_calibration's find: OpenCV 4.6's XML parser dereferences a null pointer when an
+  // attribute's '=' ends the text (a file cut short) or is followed by a NUL byte.
+  const auto cut = labelpose::parse_stereo_calibration("<?xml version=", "c.xml");
+  REQUIRE_FALSE(cut.ok());
+  CHECK(cut.error() == "c.xml: XML ends without '>' (truncated?)");
+  const auto nul =
+      labelpose::parse_robot_from_cam(std::string("<?xml version=\"1.0\"?><a b=\0>", 28), "r.xml");
+  REQUIRE_FALSE(nul.ok());
+  CHECK(nul.error() == "r.xml: contains a NUL byte at offset 26 (not a text file)");
+
+  const auto path = std::filesystem::temp_directory_path() / "labelpose_truncated_calib.xml";
+  std::ofstream(path) << "<?xml version=\"1.0\"?>\n<opencv_storage>\n<M1 type_id=";
+  const auto from_file = labelpose::load_stereo_calibration(path.string());
+  REQUIRE_FALSE(from_file.ok());
+  CHECK(from_file.error() == path.string() + ": XML ends without '>' (truncated?)");
+  std::filesystem::remove(path);
 }

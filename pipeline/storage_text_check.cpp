@@ -1,0 +1,30 @@
+// SPDX-License-Identifier: Apache-2.0
+// check_storage_text / check_storage_file.
+#include "pipeline/storage_text_check.hpp"
+
+#include <fstream>
+#include <iterator>
+
+namespace labelpose {
+
+Status check_storage_text(std::string_view text) {
+  if (const auto nul = text.find('\0'); nul != std::string_view::npos)
+    return Status::Fail("contains a NUL byte at offset " + std::to_string(nul) +
+                        " (not a text file)");
+  const auto first = text.find_first_not_of(" \t\r\n");
+  if (first == std::string_view::npos || text[first] != '<') return Status::Ok();
+  const auto last = text.find_last_not_of(" \t\r\n");
+  if (text[last] != '>') return Status::Fail("XML ends without '>' (truncated?)");
+  return Status::Ok();
+}
+
+Status check_storage_file(const std::string& path) {
+  if (path.size() >= 3 && path.compare(path.size() - 3, 3, ".gz") == 0) return Status::Ok();
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return Status::Fail(path + ": cannot read");
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  if (auto st = check_storage_text(text); !st) return Status::Fail(path + ": " + st.error());
+  return Status::Ok();
+}
+
+}  // namespace labelpose
