@@ -113,6 +113,9 @@ Result<RigidTransform> read_robot_from_cam(const std::string& source, int flags,
     return Error{path + ": cannot parse robot_from_cam: " + e.msg};
   } catch (const std::bad_alloc&) {
     return Error{path + ": cannot parse robot_from_cam: out of memory"};
+  } catch (const std::exception& e) {
+    // OpenCV's parser also lets std::length_error out of some malformed files (fuzz_calibration).
+    return Error{path + ": cannot parse robot_from_cam: " + e.what()};
   }
   if (m.total() != 16) {
     return Error{path + ": robot_from_cam: expected 4x4, got " + std::to_string(m.rows) + "x" +

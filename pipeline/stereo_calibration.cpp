@@ -130,6 +130,9 @@ Result<StereoCalibration> read_calibration(const std::string& source, int flags,
     return Error{path + ": cannot parse calibration: " + e.msg};
   } catch (const std::bad_alloc&) {
     return Error{path + ": cannot parse calibration: out of memory"};
+  } catch (const std::exception& e) {
+    // OpenCV's parser also lets std::length_error out of some malformed files (fuzz_calibration).
+    return Error{path + ": cannot parse calibration: " + e.what()};
   }
   if (auto s = validate(c); !s) return Error{path + ": " + s.error()};
   return c;

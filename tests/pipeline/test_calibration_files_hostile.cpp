@@ -3,6 +3,7 @@
 #include <catch2/catch.hpp>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <string>
 
 #include "pipeline/rigid_transform.hpp"
@@ -81,4 +82,21 @@ TEST_CASE("truncated XML and NUL bytes are refused before OpenCV's parser sees t
   REQUIRE_FALSE(from_file.ok());
   CHECK(from_file.error() == path.string() + ": XML ends without '>' (truncated?)");
   std::filesystem::remove(path);
+}
+
+TEST_CASE("every calibration input that once crashed the loaders is refused cleanly",
+          "[pipeline]") {
+  // The fuzz corpus keeps them; each must come back as an error, never as an exception.
+  for (const char* name : {"regression-oversized-matrix", "regression-xml-attribute-at-end",
+                           "regression-length-error"}) {
+    const auto path = std::string(LABELPOSE_SOURCE_DIR) + "/tests/fuzz/corpus/calibration/" + name;
+    std::ifstream in(path, std::ios::binary);
+    REQUIRE(in);
+    const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    INFO(name);
+    CHECK_FALSE(labelpose::parse_stereo_calibration(text, name).ok());
+    CHECK_FALSE(labelpose::parse_robot_from_cam(text, name).ok());
+    CHECK_FALSE(labelpose::load_stereo_calibration(path).ok());
+    CHECK_FALSE(labelpose::load_robot_from_cam(path).ok());
+  }
 }
