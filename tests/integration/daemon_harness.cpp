@@ -91,6 +91,9 @@ std::string write_config(const std::string& dir, const std::string& name, const 
       << "server:\n"
       << "  reconnect_interval_ms: 200\n"
       << extra;
+  // The status page listens on 8080 by default: test daemons running side by side take any free
+  // port instead, unless the test configures the section itself.
+  if (extra.find("http:") == std::string::npos) out << "http:\n  port: 0\n";
   return path;
 }
 
