@@ -20,6 +20,7 @@ option(LABELPOSE_WERROR "Treat compiler warnings as errors (on in CI)" OFF)
 set(LABELPOSE_SANITIZE "" CACHE STRING "Sanitizer build: '' | address | thread")
 option(LABELPOSE_BUILD_TESTS "Build the test suite" ON)
 option(LABELPOSE_BUILD_BENCH "Build the benchmark programs" ON)
+option(LABELPOSE_FUZZ "Build the libFuzzer targets of tests/fuzz (clang only; implies ASan+UBSan)" OFF)
 
 include(GNUInstallDirs)
 include(cmake/LabelposeWarnings.cmake)
