@@ -24,10 +24,31 @@ elseif(LABELPOSE_SANITIZE STREQUAL "thread")
 elseif(NOT LABELPOSE_SANITIZE STREQUAL "")
   message(FATAL_ERROR "LABELPOSE_SANITIZE must be '', 'address' or 'thread', not '${LABELPOSE_SANITIZE}'")
 endif()
+# libFuzzer builds (tests/fuzz): every library of ours gets coverage instrumentation, and ASan +
+# UBSan so a fuzzer stops at the first bad access, not only at a crash. libFuzzer ships with clang.
+if(LABELPOSE_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "LABELPOSE_FUZZ=ON needs clang (libFuzzer): configure with -DCMAKE_CXX_COMPILER=clang++")
+  endif()
+  if(LABELPOSE_SANITIZE STREQUAL "thread")
+    message(FATAL_ERROR "LABELPOSE_FUZZ=ON brings ASan+UBSan; it cannot be combined with LABELPOSE_SANITIZE=thread")
+  endif()
+  # GCC-only warning names in our `#pragma GCC diagnostic` lines are not errors for clang.
+  target_compile_options(labelpose_build_options INTERFACE -fsanitize=fuzzer-no-link,address,undefined
+    -fno-omit-frame-pointer -fno-sanitize-recover=undefined -Wno-unknown-warning-option)
+  target_link_options(labelpose_build_options INTERFACE -fsanitize=address,undefined)
+endif()
 
 # Third-party headers are included as SYSTEM so their warnings never fail our -Werror build.
 function(labelpose_set_options target)
   target_link_libraries(${target} PRIVATE labelpose_build_options)
+  # TSan builds: every program runs OpenCV serially (cmake/tsan_serial_opencv.cpp says why).
+  get_target_property(type ${target} TYPE)
+  if(LABELPOSE_SANITIZE STREQUAL "thread" AND type STREQUAL "EXECUTABLE")
+    target_sources(${target} PRIVATE ${PROJECT_SOURCE_DIR}/cmake/tsan_serial_opencv.cpp)
+    target_include_directories(${target} SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+    target_link_libraries(${target} PRIVATE opencv_core)
+  endif()
 endfunction()
 
 # labelpose_module(<folder> [PUBLIC_DEPS deps...] [PRIVATE_DEPS deps...])
