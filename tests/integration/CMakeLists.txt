@@ -25,6 +25,21 @@ add_test(NAME "integration: systemd-analyze verify labelposed.service"
          COMMAND ${check} verify ${unit} $<TARGET_FILE:labelposed>)
 add_test(NAME "integration: systemd-analyze security --offline=true <= 2.0"
          COMMAND ${check} security ${unit} $<TARGET_FILE:labelposed>)
+# The drop-in for port 502 (systemd/labelposed-port502.conf) merged into the unit: still verified,
+# still <= 2.0, and still an unprivileged user.
+set(dropin ${PROJECT_SOURCE_DIR}/systemd/labelposed-port502.conf)
+add_test(NAME "integration: systemd-analyze verify labelposed.service + port502 drop-in"
+         COMMAND ${check} verify ${unit} $<TARGET_FILE:labelposed> ${dropin})
+add_test(NAME "integration: systemd-analyze security <= 2.0 with the port502 drop-in"
+         COMMAND ${check} security ${unit} $<TARGET_FILE:labelposed> ${dropin})
+add_test(NAME "integration: labelposed.service runs unprivileged without capabilities"
+         COMMAND ${check} privileges ${unit} $<TARGET_FILE:labelposed>)
+add_test(NAME "integration: the port502 drop-in adds only CAP_NET_BIND_SERVICE"
+         COMMAND ${check} privileges ${unit} $<TARGET_FILE:labelposed> ${dropin})
 set_tests_properties("integration: systemd-analyze verify labelposed.service"
                      "integration: systemd-analyze security --offline=true <= 2.0"
+                     "integration: systemd-analyze verify labelposed.service + port502 drop-in"
+                     "integration: systemd-analyze security <= 2.0 with the port502 drop-in"
+                     "integration: labelposed.service runs unprivileged without capabilities"
+                     "integration: the port502 drop-in adds only CAP_NET_BIND_SERVICE"
                      PROPERTIES LABELS "integration;systemd" TIMEOUT 60)
