@@ -11,6 +11,13 @@ Status check_storage_text(std::string_view text) {
   if (const auto nul = text.find('\0'); nul != std::string_view::npos)
     return Status::Fail("contains a NUL byte at offset " + std::to_string(nul) +
                         " (not a text file)");
+  // OpenCV's YAML parser takes exponential time on deeply nested flow collections (214 bytes
+  // with ~140 '[' ran for minutes: fuzz_calibration); our files nest two levels at most.
+  int depth = 0;
+  for (const char c : text) {
+    depth += (c == '[' || c == '{') - (c == ']' || c == '}');
+    if (depth > 16) return Status::Fail("brackets nested deeper than 16 levels");
+  }
   const auto first = text.find_first_not_of(" \t\r\n");
   if (first == std::string_view::npos || text[first] != '<') return Status::Ok();
   const auto last = text.find_last_not_of(" \t\r\n");

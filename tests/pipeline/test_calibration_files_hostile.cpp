@@ -88,7 +88,7 @@ TEST_CASE("every calibration input that once crashed the loaders is refused clea
           "[pipeline]") {
   // The fuzz corpus keeps them; each must come back as an error, never as an exception.
   for (const char* name : {"regression-oversized-matrix", "regression-xml-attribute-at-end",
-                           "regression-length-error"}) {
+                           "regression-length-error", "regression-nested-brackets-hang"}) {
     const auto path = std::string(LABELPOSE_SOURCE_DIR) + "/tests/fuzz/corpus/calibration/" + name;
     std::ifstream in(path, std::ios::binary);
     REQUIRE(in);
