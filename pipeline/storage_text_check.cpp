@@ -19,9 +19,10 @@ Status check_storage_text(std::string_view text) {
     if (depth > 16) return Status::Fail("brackets nested deeper than 16 levels");
   }
   const auto first = text.find_first_not_of(" \t\r\n");
-  if (first == std::string_view::npos || text[first] != '<') return Status::Ok();
-  const auto last = text.find_last_not_of(" \t\r\n");
-  if (text[last] != '>') return Status::Fail("XML ends without '>' (truncated?)");
+  if (first != std::string_view::npos && text[first] == '<')
+    return Status::Fail(
+        "XML is not accepted: OpenCV 4.6's XML reader crashes on damaged files (tests/fuzz "
+        "found several); write the file as YAML (labelpose calibrate does)");
   return Status::Ok();
 }
 

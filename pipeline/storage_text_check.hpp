@@ -9,13 +9,11 @@
 
 namespace labelpose {
 
-/// Refuses text that crashes Debian's OpenCV 4.6 FileStorage parser (found by
-/// tests/fuzz/fuzz_calibration): its XML parser reads through a null pointer when an attribute's
-/// `=` is followed by the end of the text or by a NUL byte, which a truncated or corrupted
-/// calibration file can do. Our files are text, so any NUL byte is refused, and XML text must
-/// end with `>`. Flow brackets may nest 16 deep (its YAML parser takes exponential time on deeper
-/// nesting). Errors: "brackets nested deeper than 16 levels", "contains a NUL byte at offset N",
-/// "XML ends without '>' (truncated?)".
+/// Refuses text that crashes or hangs Debian's OpenCV 4.6 FileStorage parser (found by
+/// tests/fuzz/fuzz_calibration): its XML reader dereferences null pointers on damaged files (an
+/// attribute's '=' at the end of a truncated file, stray NULs or control bytes), so XML is not
+/// accepted at all; NUL bytes are refused (our files are text); flow brackets may nest 16 deep
+/// (its YAML parser takes exponential time on deeper nesting).
 Status check_storage_text(std::string_view text);
 
 /// Reads `path` and applies check_storage_text, unless it is gzip-compressed (".gz"), which

@@ -64,13 +64,12 @@ TEST_CASE("robot_from_cam must be a small opencv-matrix", "[pipeline]") {
   CHECK_FALSE(labelpose::parse_robot_from_cam("", "r.yaml").ok());
 }
 
-TEST_CASE("truncated XML and NUL bytes are refused before OpenCV's parser sees them",
-          "[pipeline]") {
+TEST_CASE("XML and NUL bytes are refused before OpenCV's parser sees them", "[pipeline]") {
   // fuzz_calibration's find: OpenCV 4.6's XML parser dereferences a null pointer when an
   // attribute's '=' ends the text (a file cut short) or is followed by a NUL byte.
   const auto cut = labelpose::parse_stereo_calibration("<?xml version=", "c.xml");
   REQUIRE_FALSE(cut.ok());
-  CHECK(cut.error() == "c.xml: XML ends without '>' (truncated?)");
+  CHECK_THAT(cut.error(), Catch::StartsWith("c.xml: XML is not accepted"));
   const auto nul =
       labelpose::parse_robot_from_cam(std::string("<?xml version=\"1.0\"?><a b=\0>", 28), "r.xml");
   REQUIRE_FALSE(nul.ok());
@@ -80,15 +79,16 @@ TEST_CASE("truncated XML and NUL bytes are refused before OpenCV's parser sees t
   std::ofstream(path) << "<?xml version=\"1.0\"?>\n<opencv_storage>\n<M1 type_id=";
   const auto from_file = labelpose::load_stereo_calibration(path.string());
   REQUIRE_FALSE(from_file.ok());
-  CHECK(from_file.error() == path.string() + ": XML ends without '>' (truncated?)");
+  CHECK_THAT(from_file.error(), Catch::StartsWith(path.string() + ": XML is not accepted"));
   std::filesystem::remove(path);
 }
 
 TEST_CASE("every calibration input that once crashed the loaders is refused cleanly",
           "[pipeline]") {
   // The fuzz corpus keeps them; each must come back as an error, never as an exception.
-  for (const char* name : {"regression-oversized-matrix", "regression-xml-attribute-at-end",
-                           "regression-length-error", "regression-nested-brackets-hang"}) {
+  for (const char* name :
+       {"regression-oversized-matrix", "regression-xml-attribute-at-end", "regression-length-error",
+        "regression-nested-brackets-hang", "regression-xml-control-bytes"}) {
     const auto path = std::string(LABELPOSE_SOURCE_DIR) + "/tests/fuzz/corpus/calibration/" + name;
     std::ifstream in(path, std::ios::binary);
     REQUIRE(in);
