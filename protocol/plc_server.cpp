@@ -111,7 +111,13 @@ Result<int> open_listener(const std::string& listen, int port) {
   setsockopt(fd, SOL_SOCKET, SO_REUSEADDR, &on, sizeof on);
   if (family == AF_INET6) setsockopt(fd, IPPROTO_IPV6, IPV6_V6ONLY, &off, sizeof off);
   if (::bind(fd, reinterpret_cast<sockaddr*>(&addr), addr_len) != 0 || ::listen(fd, 16) != 0) {
-    const std::string why = std::strerror(errno);
+    const int error = errno;
+    std::string why = std::strerror(error);
+    // The shipped unit grants no capability: say what a port below 1024 needs.
+    if (error == EACCES && port > 0 && port < 1024)
+      why +=
+          " (a port below 1024 needs CAP_NET_BIND_SERVICE: install the drop-in "
+          "systemd/labelposed-port502.conf, see docs/reliability.md)";
     ::close(fd);
     return Error{"modbus: cannot listen on " + where + ": " + why};
   }
