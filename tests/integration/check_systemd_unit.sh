@@ -14,7 +14,7 @@ case $mode in
   verify)
     out=$(systemd-analyze verify "$tmp/labelposed.service" 2>&1) || { echo "$out"; exit 1; }
     # verify also reports problems as warnings with rc 0; any line about our unit is a failure.
-    if echo "$out" | grep -q "labelposed.service"; then echo "$out"; exit 1; fi
+    if grep -q "labelposed.service" <<<"$out"; then echo "$out"; exit 1; fi
     echo "verify: clean"
     ;;
   security)
@@ -32,10 +32,12 @@ case $mode in
     if [ -z "$dropin" ]; then
       need+=("AmbientCapabilities=" "CapabilityBoundingSet=~CAP_NET_(BIND_SERVICE|BROADCAST|RAW)")
     fi
+    # Here-strings, not `echo | grep -q`: grep -q exits at the first match, echo then dies of
+    # SIGPIPE and pipefail fails the check at random.
     for item in "${need[@]}"; do
-      echo "$out" | grep -qF "✓ $item " || { echo "$out"; echo "not hardened: $item"; exit 1; }
+      grep -qF "✓ $item " <<<"$out" || { echo "$out"; echo "not hardened: $item"; exit 1; }
     done
-    echo "$out" | grep -q "strict read-only access to the OS file hierarchy" ||
+    grep -q "strict read-only access to the OS file hierarchy" <<<"$out" ||
       { echo "ProtectSystem is not strict"; exit 1; }
     echo "privileges: ok (${#need[@]} settings checked${dropin:+, with $(basename "$dropin")})"
     ;;

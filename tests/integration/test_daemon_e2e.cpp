@@ -10,6 +10,7 @@
 #include <catch2/catch.hpp>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <set>
@@ -116,12 +117,17 @@ TEST_CASE("LOCATE publishes the truth's pose, SELECT pages, a bad index is refus
   REQUIRE(wait_for([&] { return journal_lines(dir.file("journal.jsonl")).size() == requests; }));
   const auto lines = journal_lines(dir.file("journal.jsonl"));
   REQUIRE(lines.size() == requests);
-  CHECK(lines[0]["request_id"] == 7);
-  CHECK(lines[0]["command"] == "LOCATE");
-  CHECK(lines[0]["status"] == "OK");
-  CHECK(lines[0]["labels"].size() == truth.size());
-  CHECK(lines.back()["request_id"] == 100);
-  CHECK(lines.back()["status"] == "BAD_INDEX");
+  // Lines are written as answers are in place: the LOCATE's (from the worker) may follow the first
+  // SELECT's (from the server), so look them up by request id.
+  std::map<int, nlohmann::json> by_id;
+  for (const auto& l : lines) by_id[l["request_id"].get<int>()] = l;
+  CHECK(by_id.size() == requests);
+  REQUIRE(by_id.count(7) == 1);
+  CHECK(by_id[7]["command"] == "LOCATE");
+  CHECK(by_id[7]["status"] == "OK");
+  CHECK(by_id[7]["labels"].size() == truth.size());
+  REQUIRE(by_id.count(100) == 1);
+  CHECK(by_id[100]["status"] == "BAD_INDEX");
   // Diagnostics: the annotated image of the request.
   CHECK(wait_for([&] { return count_files(dir.file("diag")) == 1; }));
 
@@ -331,12 +337,18 @@ TEST_CASE("camera loss: CAMERA_ERROR while the files driver fails, OK again when
   CHECK(back->status == code(PlcStatus::kOk));
   // 1 OK, 2 CAMERA_ERROR from the camera thread, 3 CAMERA_ERROR from the server at once, 4 OK.
   REQUIRE(wait_for([&] { return journal_lines(dir.file("journal.jsonl")).size() == 4; }));
-  const auto lines = journal_lines(dir.file("journal.jsonl"));
-  CHECK(lines[1]["status"] == "CAMERA_ERROR");
-  CHECK(lines[1]["answered_by"] == "pipeline");
-  CHECK(lines[2]["status"] == "CAMERA_ERROR");
-  CHECK(lines[2]["answered_by"] == "modbus");
-  CHECK(lines[3]["status"] == "OK");
+  // The recorder writes each line when its answer is in place: request 2's line (the worker's)
+  // may come after request 3's (the server's, at once), so look lines up by request id.
+  std::map<int, nlohmann::json> by_id;
+  for (const auto& l : journal_lines(dir.file("journal.jsonl")))
+    by_id[l["request_id"].get<int>()] = l;
+  REQUIRE(by_id.size() == 4);
+  CHECK(by_id[1]["status"] == "OK");
+  CHECK(by_id[2]["status"] == "CAMERA_ERROR");
+  CHECK(by_id[2]["answered_by"] == "pipeline");
+  CHECK(by_id[3]["status"] == "CAMERA_ERROR");
+  CHECK(by_id[3]["answered_by"] == "modbus");
+  CHECK(by_id[4]["status"] == "OK");
 }
 
 TEST_CASE("the systemd watchdog is fed while the daemon works", "[integration][threads]") {
