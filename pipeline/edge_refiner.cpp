@@ -92,7 +92,7 @@ struct EdgeFit {
   double rms_px = 0;
   int inliers = 0;
   int profiles = 0;
-  int on_line = 0;  // edge points within kSupportPx of the line
+  int on_line = 0;     // edge points within kSupportPx of the line
   double blur_px = 0;  // 0 when it could not be measured
 };
 
