@@ -334,4 +334,14 @@ double angle_deg(const cv::Vec3d& a, const cv::Vec3d& b) {
   return std::acos(std::clamp(c, -1.0, 1.0)) * 180.0 / M_PI;
 }
 
+std::vector<nlohmann::json> journal_lines(const std::string& path) {
+  std::vector<nlohmann::json> lines;
+  std::ifstream in(path);
+  for (std::string line; std::getline(in, line);) {
+    auto j = nlohmann::json::parse(line, nullptr, false);
+    if (!j.is_discarded()) lines.push_back(std::move(j));
+  }
+  return lines;
+}
+
 }  // namespace labelpose::itest

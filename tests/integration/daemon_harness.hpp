@@ -8,8 +8,10 @@
 #include <chrono>
 #include <cstdint>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "protocol/register_map.hpp"
@@ -132,5 +134,21 @@ std::pair<int, double> nearest_truth(const std::vector<testing::TruthLabel>& tru
                                      const cv::Vec3d& centroid_mm);
 /// Angle between two directions in degrees.
 double angle_deg(const cv::Vec3d& a, const cv::Vec3d& b);
+
+/// The results journal's lines that parse as JSON (a line being written while it is read counts
+/// once it is complete).
+std::vector<nlohmann::json> journal_lines(const std::string& path);
+
+/// Polls `done` every 50 ms until it holds or `timeout` has passed (for what the daemon writes
+/// after publishing: journal lines, images); the last answer of `done` is returned.
+template <typename F>
+bool wait_for(F done, std::chrono::milliseconds timeout = std::chrono::seconds(10)) {
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  while (std::chrono::steady_clock::now() < deadline) {
+    if (done()) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  return done();
+}
 
 }  // namespace labelpose::itest

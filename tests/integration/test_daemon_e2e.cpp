@@ -45,27 +45,6 @@ void check_against_truth(const PlcView& v, const std::vector<labelpose::testing:
   CHECK(v.short_mm == Approx(truth.short_side_mm).margin(3.0));
 }
 
-std::vector<nlohmann::json> journal_lines(const std::string& path) {
-  std::vector<nlohmann::json> lines;
-  std::ifstream in(path);
-  // A line being written while we read may be incomplete; it counts once it parses.
-  for (std::string line; std::getline(in, line);) {
-    auto j = nlohmann::json::parse(line, nullptr, false);
-    if (!j.is_discarded()) lines.push_back(std::move(j));
-  }
-  return lines;
-}
-
-// Polls `done` for up to 10 s: for what the worker writes after publishing (journal, images).
-template <typename F>
-bool wait_for(F done) {
-  for (int i = 0; i < 200; ++i) {
-    if (done()) return true;
-    std::this_thread::sleep_for(milliseconds(50));
-  }
-  return false;
-}
-
 std::ptrdiff_t count_files(const std::string& dir) {
   std::error_code ec;
   if (!std::filesystem::is_directory(dir, ec)) return 0;

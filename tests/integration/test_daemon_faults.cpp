@@ -37,26 +37,6 @@ namespace {
 constexpr std::uint16_t kLocate = 1, kSelect = 2;
 std::uint16_t code(PlcStatus s) { return static_cast<std::uint16_t>(s); }
 
-std::vector<nlohmann::json> journal_lines(const std::string& path) {
-  std::vector<nlohmann::json> lines;
-  std::ifstream in(path);
-  for (std::string line; std::getline(in, line);) {
-    auto j = nlohmann::json::parse(line, nullptr, false);
-    if (!j.is_discarded()) lines.push_back(std::move(j));
-  }
-  return lines;
-}
-
-template <typename F>
-bool wait_for(F done, milliseconds timeout = seconds(10)) {
-  const auto deadline = std::chrono::steady_clock::now() + timeout;
-  while (std::chrono::steady_clock::now() < deadline) {
-    if (done()) return true;
-    std::this_thread::sleep_for(milliseconds(50));
-  }
-  return done();
-}
-
 // Every id in `ids` exactly once in the journal, and nothing else.
 void check_journal_has_each_once(const std::string& path, const std::map<int, std::string>& ids) {
   REQUIRE(wait_for([&] { return journal_lines(path).size() >= ids.size(); }));

@@ -28,25 +28,6 @@ namespace {
 constexpr std::uint16_t kLocate = 1, kSelect = 2, kReset = 3, kRecipe = 4;
 std::uint16_t code(PlcStatus s) { return static_cast<std::uint16_t>(s); }
 
-std::vector<nlohmann::json> journal_lines(const std::string& path) {
-  std::vector<nlohmann::json> lines;
-  std::ifstream in(path);
-  for (std::string line; std::getline(in, line);) {
-    auto j = nlohmann::json::parse(line, nullptr, false);
-    if (!j.is_discarded()) lines.push_back(std::move(j));
-  }
-  return lines;
-}
-
-template <typename F>
-bool wait_for(F done) {
-  for (int i = 0; i < 200; ++i) {
-    if (done()) return true;
-    std::this_thread::sleep_for(milliseconds(50));
-  }
-  return false;
-}
-
 std::string read_file(const std::string& path) {
   std::ifstream in(path);
   return std::string(std::istreambuf_iterator<char>(in), {});
