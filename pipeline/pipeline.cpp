@@ -28,10 +28,8 @@ double ms_since(Clock::time_point t) {
 constexpr double kFeatureSigmaPx = 0.3;
 // Assumed disparity noise of a refined label corner.
 constexpr double kCornerSigmaPx = 0.15;
-// An outline re-found in the other image must be an edge along this share of every side (an
-// occluded or out-of-image stretch of a side is not).
-constexpr double kMinTransferredSupport = 0.85;
-// The same for an outline found by the detector.
+// A label outline (found by the detector, or re-found in the other image) must be an edge along
+// this share of every side (an occluded or out-of-image stretch of a side is not).
 constexpr double kMinSideSupport = 0.85;
 // A plane keeps each consistent stereo corner within this many depth sigmas (+0.5 mm).
 constexpr double kCornerAgreementSigmas = 6.0;
@@ -259,7 +257,7 @@ bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const Ref
     auto whole_outline = [&](const QuadRefinement& q, cv::Size size) {
       if (!q.ok || !quad_inside(q.corners_px, size, o.detection.border_margin_px)) return false;
       for (double sup : q.edge_support)
-        if (sup < kMinTransferredSupport) return false;
+        if (sup < kMinSideSupport) return false;
       return true;
     };
     if (count_bad() >= 2 && o.refine.edges) {
