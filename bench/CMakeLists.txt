@@ -33,3 +33,31 @@ if(TARGET labelpose_test_support)
   add_dependencies(bench_daemon labelposed)
   labelpose_set_options(bench_daemon)
 endif()
+
+# Issue 7's load test and issue 8's status-page load benchmark: the real labelposed, driven
+# through the integration harness (scenes on disk, a notify socket, libmodbus PLC clients).
+if(TARGET labelpose_test_support)
+  foreach(program bench_load bench_status_load)
+    add_executable(${program} ${program}.cpp
+                   ${PROJECT_SOURCE_DIR}/tests/integration/daemon_harness.cpp)
+    target_link_libraries(${program} PRIVATE labelpose_test_support labelpose_pipeline
+                          labelpose_protocol PkgConfig::MODBUS Threads::Threads)
+    target_compile_definitions(${program} PRIVATE LABELPOSED_PATH="$<TARGET_FILE:labelposed>")
+    add_dependencies(${program} labelposed)
+    labelpose_set_options(${program})
+  endforeach()
+  target_link_libraries(bench_status_load PRIVATE PkgConfig::HTTPLIB)
+  # The CI run of the load test: 60 s of load (about 70 s in all). Its checks are correctness
+  # checks (pairings, lost requests, RSS growth); no timing is asserted. Under a sanitizer the
+  # allocator's quarantine and shadow memory grow RSS by design, so growth is reported only.
+  if(LABELPOSE_BUILD_TESTS)
+    set(_load_args --seconds 60)
+    if(LABELPOSE_SANITIZE)
+      list(APPEND _load_args --max-rss-growth 1000)
+    endif()
+    add_test(NAME "reliability: load test, 64 status pollers at 10 Hz + LOCATE/SELECT for 60 s"
+             COMMAND bench_load ${_load_args})
+    set_tests_properties("reliability: load test, 64 status pollers at 10 Hz + LOCATE/SELECT for 60 s"
+                         PROPERTIES LABELS "reliability;threads" TIMEOUT 400)
+  endif()
+endif()
