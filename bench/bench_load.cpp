@@ -377,11 +377,16 @@ int main(int argc, char** argv) {
       if (v.label_count != 0 || !block_is_zero(r))
         ledger.fail("pairing", "NO_LABEL with a result: " + describe(v));
     }
-    // SELECT 0 .. label_count: label k of this LOCATE, then BAD_INDEX.
+    // SELECT label_count (BAD_INDEX), then SELECT 0 .. label_count - 1 (label k of this LOCATE),
+    // then one of them again, so the block the pollers read while the next LOCATE runs is a
+    // pose they can check against the scene of its frame_seq.
     Reference got{v.label_count, {}};
     bool select_ok = true;
-    for (std::uint16_t k = 0; k <= v.label_count && Clock::now() < t_end + std::chrono::seconds(60);
-         ++k) {
+    std::vector<std::uint16_t> order{v.label_count};
+    for (std::uint16_t k = 0; k < v.label_count; ++k) order.push_back(k);
+    if (v.label_count > 0) order.push_back(static_cast<std::uint16_t>(locates % v.label_count));
+    for (const std::uint16_t k : order) {
+      if (Clock::now() > t_end + std::chrono::seconds(60)) break;
       const std::uint16_t sid = plc.next_id();
       const auto sel = plc.run(2, k, sid);
       ++selects;
@@ -414,7 +419,10 @@ int main(int argc, char** argv) {
           wrong = "frame_seq/cycle_ms differ from its LOCATE's";
         else if (k == 0 && cv::norm(s.centroid_mm - v.centroid_mm) > kSameMm)
           wrong = "SELECT 0 is not the LOCATE's block";
-        got.centroids.push_back(s.centroid_mm);
+        else if (got.centroids.size() < v.label_count)
+          got.centroids.push_back(s.centroid_mm);
+        else if (cv::norm(s.centroid_mm - got.centroids[k]) > kSameMm)
+          wrong = "SELECT k again gives another label";
       } else if (s.status != static_cast<std::uint16_t>(PlcStatus::kBadIndex) ||
                  !block_is_zero(sel->first)) {
         wrong = "SELECT label_count is not BAD_INDEX with a zero block";
@@ -514,8 +522,11 @@ int main(int argc, char** argv) {
       percentile(select_ms, 0.99), double(rss_warm) / 1024, double(rss_end) / 1024, growth_pct,
       busy > 0 ? (", " + std::to_string(busy) + " BUSY").c_str() : "");
   std::printf(
-      "reliability-row: | load test | %d status pollers at %.0f Hz + 1 PLC, LOCATE/SELECT back to "
-      "back | %ld requests (%ld LOCATE, %ld SELECT), %ld status reads | %.0f s | – | %s |\n",
-      pollers, poll_hz, locates + selects, locates, selects, totals.reads.load(), ran_s, result);
+      "reliability-row: | load test (%.0f s) | %d status pollers (FC3 of 100..157) at %.0f Hz + 1 "
+      "PLC "
+      "running LOCATE/SELECT back to back: pairings, lost requests, RSS | %d Modbus clients | %ld "
+      "requests (%ld LOCATE, %ld SELECT), %ld status reads | %.0f s | – | %s |\n",
+      seconds, pollers, poll_hz, pollers + 1, locates + selects, locates, selects,
+      totals.reads.load(), ran_s, result);
   return failure_total == 0 ? 0 : 1;
 }

@@ -14,7 +14,7 @@
 #
 # Rows of other programs: a ctest test labelled `reliability` (the load test, the fault
 # injection tests) or bench/bench_load adds its own row by printing one line
-#   reliability-row: | name | clients | requests | duration | faults injected | result |
+#   reliability-row: | name | what | clients | requests | duration | faults injected | result |
 # The rows listed in `pending` below stay in the table, marked as not yet run, until a program
 # prints a row whose name starts with that row's name ("load", "fault: camera lost", ...).
 set -euo pipefail
