@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "pipeline/edge_refiner.hpp"
+#include "pipeline/pixel_rays.hpp"
 
 namespace labelpose {
 
@@ -257,7 +258,8 @@ PlaneRefinement refine_plane_photometric(const cv::Mat& left_gray, const cv::Mat
                                          const StereoCalibration& calib,
                                          const std::array<cv::Point2d, 4>& label_corners_left_px,
                                          const PlaneInLeft& initial,
-                                         const PhotometricRefinerOptions& options) {
+                                         const PhotometricRefinerOptions& options,
+                                         const PixelRays* left_rays) {
   PlaneRefinement out;
   out.plane = initial;
   auto fail = [&out](std::string message) {
@@ -297,7 +299,7 @@ PlaneRefinement refine_plane_photometric(const cv::Mat& left_gray, const cv::Mat
   // Right corners through the initial plane: they locate the right region and its outline.
   std::vector<cv::Point2d> corners_in(label_corners_left_px.begin(), label_corners_left_px.end());
   std::vector<cv::Point2d> corners_norm;
-  const cv::TermCriteria precise(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 30, 1e-10);
+  const cv::TermCriteria precise = precise_undistort_criteria();
   cv::undistortPoints(corners_in, corners_norm, calib.M1, calib.D1, cv::noArray(), cv::noArray(),
                       precise);
   cv::Point2d centre_norm(0, 0);
@@ -393,7 +395,14 @@ PlaneRefinement refine_plane_photometric(const cv::Mat& left_gray, const cv::Mat
     }
     if (static_cast<int>(px.size()) < 30) continue;  // too coarse for this small label
     std::vector<cv::Point2d> norm;
-    cv::undistortPoints(px, norm, calib.M1, calib.D1, cv::noArray(), cv::noArray(), precise);
+    if (left_rays != nullptr && left_rays->image_size() == left_gray.size()) {
+      // The samples sit on integer pixels (integer ROI origin, power-of-two level scale).
+      std::vector<cv::Point> ipx(px.size());
+      for (size_t i = 0; i < px.size(); ++i) ipx[i] = cv::Point(cvRound(px[i].x), cvRound(px[i].y));
+      left_rays->lookup(ipx, norm);
+    } else {
+      cv::undistortPoints(px, norm, calib.M1, calib.D1, cv::noArray(), cv::noArray(), precise);
+    }
     std::vector<Sample> samples(px.size());
     double mean_left = 0;
     for (size_t i = 0; i < px.size(); ++i) {

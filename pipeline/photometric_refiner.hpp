@@ -6,6 +6,7 @@
 #include <opencv2/core.hpp>
 #include <string>
 
+#include "pipeline/pixel_rays.hpp"
 #include "pipeline/result.hpp"
 #include "pipeline/stereo_calibration.hpp"
 
@@ -77,11 +78,13 @@ struct PlaneRefinement {
 
 /// Refines `initial` so the left image region inside label_corners_left_px (distorted pixels,
 /// ordered around the polygon), widened by options.ring_px, maps photometrically onto the right
-/// image through the plane-induced mapping. On failure ok=false, plane = initial.
+/// image through the plane-induced mapping. On failure ok=false, plane = initial. `left_rays`, when
+/// given for the left image's size, supplies the left pixels' rays (the result is the same).
 PlaneRefinement refine_plane_photometric(const cv::Mat& left_gray, const cv::Mat& right_gray,
                                          const StereoCalibration& calib,
                                          const std::array<cv::Point2d, 4>& label_corners_left_px,
                                          const PlaneInLeft& initial,
-                                         const PhotometricRefinerOptions& options);
+                                         const PhotometricRefinerOptions& options,
+                                         const PixelRays* left_rays = nullptr);
 
 }  // namespace labelpose

@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <exception>
+#include <memory>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -14,6 +15,7 @@
 #include "pipeline/label_detector.hpp"
 #include "pipeline/label_matcher.hpp"
 #include "pipeline/photometric_refiner.hpp"
+#include "pipeline/pixel_rays.hpp"
 #include "pipeline/reconstruction.hpp"
 
 namespace labelpose {
@@ -119,6 +121,8 @@ struct Pipeline::Impl {
   LabelDetector right_detector;
   EdgeRefinerOptions edge_options;
   PhotometricRefinerOptions photo_options;
+  // The left pixels' rays for the photometric refiner, kept across frames of the same size.
+  std::unique_ptr<PixelRays> left_rays;
 
   Impl(const StereoCalibration& c, const PipelineOptions& o)
       : calib(c), options(o), left_detector(o.detection), right_detector(o.detection) {}
@@ -372,8 +376,8 @@ bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const Ref
     if (o.refine.photometric) {
       const auto t = Clock::now();
       PlaneInLeft initial{plane.normal, plane.offset_mm};
-      const PlaneRefinement pr =
-          refine_plane_photometric(lg, rg, calib, lq.quad.corners_px, initial, photo_options);
+      const PlaneRefinement pr = refine_plane_photometric(lg, rg, calib, lq.quad.corners_px,
+                                                          initial, photo_options, left_rays.get());
       if (pr.ok) {
         Plane refined;
         refined.normal = pr.plane.normal;
@@ -425,6 +429,8 @@ PipelineResult Pipeline::Impl::run(const cv::Mat& left_in, const cv::Mat& right_
     return res;
   }
   const bool fast = options.method == PipelineMethod::fast;
+  if (options.refine.photometric && (!left_rays || left_rays->image_size() != lg.size()))
+    left_rays = std::make_unique<PixelRays>(calib.M1, calib.D1, lg.size());
 
   // Stage 1: detection (both images in parallel) and full-resolution corner refinement.
   auto t = Clock::now();

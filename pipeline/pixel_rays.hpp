@@ -1,0 +1,45 @@
+// SPDX-License-Identifier: Apache-2.0
+// Undistorted normalised coordinates of a camera's integer pixels, computed once and kept.
+#pragma once
+
+#include <memory>
+#include <mutex>
+#include <opencv2/core.hpp>
+#include <vector>
+
+namespace labelpose {
+
+/// The iteration cv::undistortPoints runs where sub-millipixel precision matters (the
+/// photometric refiner's samples and corners): to 1e-10 in normalised coordinates.
+cv::TermCriteria precise_undistort_criteria();
+
+/// The normalised coordinates (x/z, y/z) of the rays through the integer pixels of one camera,
+/// from cv::undistortPoints with precise_undistort_criteria(). The photometric refiner needs them
+/// for every pixel of every label at every frame (about 400 ns a pixel in OpenCV); the pixels are
+/// the same each frame, so they are computed a 32x32 tile at a time on first use and kept
+/// (16 bytes a pixel). The values are exactly those of a direct call. Thread-safe.
+class PixelRays {
+ public:
+  PixelRays(const cv::Matx33d& camera_matrix, const cv::Mat& dist, cv::Size image_size);
+  PixelRays(const PixelRays&) = delete;
+  PixelRays& operator=(const PixelRays&) = delete;
+
+  [[nodiscard]] cv::Size image_size() const { return size_; }
+
+  /// out[i] = the normalised coordinates of px[i]; pixels outside the image are undistorted
+  /// directly.
+  void lookup(const std::vector<cv::Point>& px, std::vector<cv::Point2d>& out) const;
+
+ private:
+  static constexpr int kTile = 32;
+  void fill_tile(int tx, int ty) const;
+
+  cv::Matx33d camera_matrix_;
+  cv::Mat dist_;
+  cv::Size size_;
+  int tiles_x_ = 0, tiles_y_ = 0;
+  std::unique_ptr<std::once_flag[]> filled_;
+  mutable std::vector<cv::Point2d> table_;  // row-major, written once per tile under filled_
+};
+
+}  // namespace labelpose
