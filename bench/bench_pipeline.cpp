@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
 #include <numeric>
 #include <opencv2/core/utility.hpp>
 #include <opencv2/imgproc.hpp>
@@ -192,8 +193,17 @@ struct MethodStats {
   int truth_visible = 0, tp = 0, fp = 0, scenes_with_truth = 0, best_valid = 0, failed_runs = 0;
   std::vector<double> centroid, distance, normal, in_plane;
   std::vector<double> t_detect, t_match, t_reconstruct, t_refine, t_total;
+  // CPU time of the whole process during run() (all threads): unlike wall time it hardly
+  // depends on what else the machine runs, so it compares builds on a shared machine.
+  std::vector<double> t_cpu;
   std::vector<double> labels_per_scene;
 };
+
+double process_cpu_ms() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
+}
 
 std::string fmt(double v, int decimals = 2) {
   if (std::isnan(v)) return "–";
@@ -392,7 +402,9 @@ int main(int argc, char** argv) {
       (void)pipeline->run(scenes[0].left, scenes[0].right);  // warm-up: allocations, thread pool
       for (size_t si = 0; si < scenes.size(); ++si) {
         const Scene& scene = scenes[si];
+        const double cpu_before = process_cpu_ms();
         const PipelineResult res = pipeline->run(scene.left, scene.right);
+        st.t_cpu.push_back(process_cpu_ms() - cpu_before);
         if (args.explain && &method == &args.methods.front())
           explain_scene(static_cast<int>(si), scene, res, popt);
         if (!res.ok) ++st.failed_runs;
@@ -500,6 +512,9 @@ int main(int argc, char** argv) {
         "median refine (ms)", [&](const MethodStats& s) { return fmt(median(s.t_refine), 1); }, "");
     row(
         "median total (ms)", [&](const MethodStats& s) { return fmt(median(s.t_total), 1); }, "");
+    row(
+        "median CPU time, all threads (ms)",
+        [&](const MethodStats& s) { return fmt(median(s.t_cpu), 1); }, "");
     if (stats.size() == 2)
       std::printf("\nspeed ratio paper/fast (median total): %.1fx\n",
                   median(stats[1].t_total) / median(stats[0].t_total));
