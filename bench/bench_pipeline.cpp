@@ -292,10 +292,14 @@ void explain_scene(int index, const Scene& scene, const PipelineResult& res,
   const LabelDetections rd = detector.detect(scene.right);
   auto corner_gap = [](const std::array<cv::Point2d, 4>& a, const std::array<cv::Point2d, 4>& b) {
     double best = 1e9;
-    for (int s = 0; s < 4; ++s) {
-      double worst = 0;
-      for (int k = 0; k < 4; ++k) worst = std::max(worst, cv::norm(a[k] - b[(k + s) % 4]));
-      best = std::min(best, worst);
+    // Detected quads run clockwise on screen; truth corners follow the label's axes and may run
+    // either way: try every start corner in both directions.
+    for (int dir : {1, 3}) {
+      for (int s = 0; s < 4; ++s) {
+        double worst = 0;
+        for (int k = 0; k < 4; ++k) worst = std::max(worst, cv::norm(a[k] - b[(s + dir * k) % 4]));
+        best = std::min(best, worst);
+      }
     }
     return best;
   };
