@@ -231,6 +231,9 @@ Status Daemon::reload(const std::string& config_path) {
         spdlog::info("reload: cameras: changed; the camera thread re-opens the source");
       if (config->output.journal != running->config.output.journal)
         recorder_.set_journal(config->output.journal);
+      // http: a changed section restarts the status page; a new address that cannot be bound
+      // keeps the old page (logged with the key). For people only: it never rejects the reload.
+      http_ = reload_status_http(std::move(http_), config->http, *this);
       const int recipe = active_recipe_.load();
       if (config->recipe_pipeline(recipe) == nullptr) {
         spdlog::warn("reload: active recipe {} no longer exists; back to recipe 0", recipe);

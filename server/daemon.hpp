@@ -94,7 +94,8 @@ class Daemon final : public protocol::PlcHandler {
   /// SIGHUP: the new file replaces the running settings only if all of it loads and a changed
   /// `modbus:` section could be applied (bound); otherwise nothing changes. A changed `cameras:`
   /// section makes the camera thread close its source and open the new one (CAMERA_ERROR until
-  /// it streams); a changed `output.journal` switches the journal file.
+  /// it streams); a changed `output.journal` switches the journal file; a changed `http:`
+  /// section restarts the status page (the old one stays if the new address cannot be bound).
   Status reload(const std::string& config_path);
   /// Stops the Modbus server, then the camera thread, then the worker; joins all.
   void stop();

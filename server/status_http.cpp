@@ -5,13 +5,15 @@
 #include <httplib.h>
 #include <spdlog/spdlog.h>
 #include <sys/resource.h>
+#include <sys/socket.h>
+#include <time.h>
 #include <unistd.h>
 
 #include <condition_variable>
 #include <deque>
 #include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
 #include <vector>
 
 #include "pipeline/annotate.hpp"
@@ -130,6 +132,95 @@ Health health_of(const Daemon& daemon) {
 
 void no_store(httplib::Response& res) { res.set_header("Cache-Control", "no-store"); }
 
+double thread_cpu_ms() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) * 1e3 + static_cast<double>(ts.tv_nsec) / 1e6;
+}
+
+// How the page's picture is made, and why so (both measured on the shared 2-core machine with
+// bench_status_load):
+// - No cv::cvtColor, cv::resize or anything else that enters OpenCV's parallel_for_: it holds
+//   ONE process-wide flag while it runs, and a parallel_for_ another thread starts meanwhile
+//   (the pipeline's) runs serially on its caller. An HTTP thread at nice +10 preempted inside
+//   cvtColor or resize kept the pipeline on one core for as long as it waited for a CPU
+//   (resize: 157 ms wall for 11 ms of CPU; annotate: 157 ms for 29 ms).
+// - The gray pair is halved before it is drawn on, not after: drawing at full size and halving
+//   then spent most of the HTTP threads' CPU in memset/memmove and page faults (a 7 MB canvas,
+//   two 3.7 MB colour copies per result), and every large free unmaps pages, which interrupts
+//   the pipeline's core too (a TLB flush).
+// So: halve (2x2 mean, below), gray to BGR with cv::merge, annotate()'s drawing, libjpeg.
+cv::Mat eight_bit(const cv::Mat& image) {
+  if (image.depth() == CV_8U) return image;
+  cv::Mat out;
+  image.convertTo(out, CV_8U);
+  return out;
+}
+
+cv::Mat bgr_without_parallel_for(const cv::Mat& image) {
+  cv::Mat out;
+  if (image.channels() == 1) {
+    const cv::Mat planes[3] = {image, image, image};
+    cv::merge(planes, 3, out);
+  } else if (image.channels() == 4) {
+    out.create(image.size(), CV_8UC3);
+    const int from_to[] = {0, 0, 1, 1, 2, 2};
+    cv::mixChannels(&image, 1, &out, 1, from_to, 3);
+  } else {
+    out = image;
+  }
+  return out;
+}
+
+// Half the width and height of an 8-bit image, each pixel the mean of a 2x2 block.
+cv::Mat half_size(const cv::Mat& image) {
+  const int cn = image.channels();
+  cv::Mat out(image.rows / 2, image.cols / 2, image.type());
+  for (int y = 0; y < out.rows; ++y) {
+    const unsigned char* a = image.ptr<unsigned char>(2 * y);
+    const unsigned char* b = image.ptr<unsigned char>(2 * y + 1);
+    unsigned char* o = out.ptr<unsigned char>(y);
+    for (int x = 0; x < out.cols; ++x) {
+      const int i = 2 * x * cn;
+      for (int c = 0; c < cn; ++c, ++o)
+        *o = static_cast<unsigned char>((a[i + c] + a[i + cn + c] + b[i + c] + b[i + cn + c] + 2) /
+                                        4);
+    }
+  }
+  return out;
+}
+
+// The annotated pair as `labelpose detect --annotate` draws it, on the pair halved until side
+// by side it is at most kMaxWidth wide (the page shows it smaller still).
+cv::Mat page_picture(const cv::Mat& left, const cv::Mat& right, const PipelineResult& result,
+                     const StereoCalibration& calibration) {
+  constexpr int kMaxWidth = 1600;
+  cv::Mat l = eight_bit(left), r = eight_bit(right);
+  double f = 1;  // picture pixels per image pixel
+  while (l.cols + r.cols > kMaxWidth && l.rows >= 2 && r.rows >= 2) {
+    l = half_size(l);
+    r = half_size(r);
+    f *= 0.5;
+  }
+  PipelineResult shown = result;
+  StereoCalibration calib = calibration;
+  if (f != 1) {
+    // The same drawing in the smaller picture: corners scaled, camera matrices scaled (the
+    // distortion acts on normalised coordinates, so it stays as it is).
+    for (auto& p : shown.labels) {
+      for (auto& c : p.corners_left_px) c *= f;
+      for (auto& c : p.corners_right_px) c *= f;
+    }
+    for (int row = 0; row < 2; ++row) {
+      for (int col = 0; col < 3; ++col) {
+        calib.M1(row, col) *= f;
+        calib.M2(row, col) *= f;
+      }
+    }
+  }
+  return annotate(bgr_without_parallel_for(l), bgr_without_parallel_for(r), shown, calib);
+}
+
 }  // namespace
 
 struct StatusHttpServer::FrameCache {
@@ -154,6 +245,14 @@ Status StatusHttpServer::start() {
   http_->set_read_timeout(2, 0);
   http_->set_write_timeout(2, 0);
   http_->set_payload_max_length(4096);  // nothing we serve takes a body
+  // SO_REUSEADDR only: httplib's default adds SO_REUSEPORT, with which a second daemon (or
+  // anything else) could bind the same port and take half the requests unnoticed.
+  listen_fd_ = -1;
+  http_->set_socket_options([this](socket_t sock) {
+    const int yes = 1;
+    (void)::setsockopt(sock, SOL_SOCKET, SO_REUSEADDR, &yes, sizeof yes);
+    listen_fd_ = sock;
+  });
   install_routes();
 
   int port = options_.port;
@@ -169,6 +268,10 @@ Status StatusHttpServer::start() {
                         std::to_string(options_.port) +
                         " (address in use, or not an address of this machine)");
   }
+  // httplib's library was built with a listen backlog of 5: 20 pollers connecting while the
+  // niced listener waits for a CPU overflowed it (dropped SYNs, retried a second later, counted
+  // as failed requests). listen() again on a listening socket only widens its queue.
+  if (listen_fd_ >= 0) (void)::listen(listen_fd_, 128);
   bound_port_ = port;
   stopping_ = false;
   listener_ = std::thread([this] {
@@ -365,18 +468,16 @@ std::shared_ptr<const std::string> StatusHttpServer::last_jpeg(std::uint16_t* re
                      last.sequence != frame_->sequence;
   if (fresh) {
     const auto& r = *last.value;
-    cv::Mat image = annotate(r.left, r.right, r.result, r.settings->calibration);
-    // Side by side is 2w wide; a page shows it at most ~1600 px, so send no more.
-    constexpr int kMaxWidth = 1600;
-    if (image.cols > kMaxWidth) {
-      const double f = static_cast<double>(kMaxWidth) / image.cols;
-      cv::resize(image, image, cv::Size(), f, f, cv::INTER_AREA);
-    }
+    const double cpu_before_ms = thread_cpu_ms();
     std::vector<unsigned char> bytes;
-    if (cv::imencode(".jpg", image, bytes, {cv::IMWRITE_JPEG_QUALITY, 80})) {
+    const cv::Mat image = page_picture(r.left, r.right, r.result, r.settings->calibration);
+    if (!image.empty() && cv::imencode(".jpg", image, bytes, {cv::IMWRITE_JPEG_QUALITY, 80})) {
       frame_->jpeg = std::make_shared<const std::string>(bytes.begin(), bytes.end());
       frame_->sequence = last.sequence;
       frame_->request_id = r.outcome.request_id;
+      spdlog::debug("http: annotated JPEG of request {}: {}x{}, {} bytes, {:.1f} ms CPU",
+                    r.outcome.request_id, image.cols, image.rows, bytes.size(),
+                    thread_cpu_ms() - cpu_before_ms);
     } else {
       spdlog::warn("http: JPEG encoding of request {} failed", r.outcome.request_id);
     }
@@ -426,6 +527,59 @@ std::string StatusHttpServer::trigger(int* http_status) {
   spdlog::info("http: LOCATE {} from the status page: {}", *id,
                protocol::status_name(reply->status));
   return reply_json(*reply).dump();
+}
+
+namespace {
+
+bool same_http(const config::HttpOptions& a, const config::HttpOptions& b) {
+  return a.enabled == b.enabled && a.listen == b.listen && a.port == b.port &&
+         a.allow_trigger == b.allow_trigger && a.threads == b.threads;
+}
+
+// The keys whose change made the new server fail to bind.
+std::string address_keys(const config::HttpOptions& before, const config::HttpOptions& now) {
+  const bool listen = before.listen != now.listen, port = before.port != now.port;
+  if (listen && port) return "http.listen, http.port";
+  if (listen) return "http.listen";
+  return "http.port";
+}
+
+}  // namespace
+
+std::unique_ptr<StatusHttpServer> reload_status_http(std::unique_ptr<StatusHttpServer> running,
+                                                     const config::HttpOptions& now,
+                                                     Daemon& daemon) {
+  if (running && same_http(running->options(), now)) return running;
+  if (!now.enabled) {
+    if (running) {
+      running->stop();
+      spdlog::info("reload: http: status page stopped (http.enabled: false)");
+    }
+    return nullptr;
+  }
+  const config::HttpOptions before = running ? running->options() : config::HttpOptions{};
+  // The same fixed address: the old server must let go of the port before the new one binds.
+  const bool same_address =
+      running && before.listen == now.listen && before.port == now.port && now.port != 0;
+  if (same_address) running->stop();
+  auto fresh = std::make_unique<StatusHttpServer>(now, daemon);
+  if (Status st = fresh->start(); !st) {
+    if (!running) {
+      spdlog::error("reload: {} (the status page is off; the PLC is served)", st.error());
+      return nullptr;
+    }
+    if (same_address && !running->start()) {
+      spdlog::error("reload: {} (and the old page could not listen again: it is off)", st.error());
+      return nullptr;
+    }
+    spdlog::error("reload: {}: {} (the status page stays on http://{}:{}/)",
+                  address_keys(before, now), st.error(), before.listen, running->bound_port());
+    return running;
+  }
+  if (running && !same_address) running->stop();
+  spdlog::info("reload: http: status page now on http://{}:{}/ (allow_trigger {})", now.listen,
+               fresh->bound_port(), now.allow_trigger);
+  return fresh;
 }
 
 }  // namespace labelpose::server

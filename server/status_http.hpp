@@ -51,6 +51,7 @@ class StatusHttpServer {
   void stop();
   /// The TCP port actually bound (useful with port 0); 0 before start().
   [[nodiscard]] int bound_port() const { return bound_port_; }
+  [[nodiscard]] const config::HttpOptions& options() const { return options_; }
 
  private:
   struct FrameCache;
@@ -67,10 +68,19 @@ class StatusHttpServer {
   std::unique_ptr<httplib::Server> http_;
   std::thread listener_;
   std::atomic<int> bound_port_{0};
+  int listen_fd_ = -1;  ///< the listening socket while start() binds it
   std::atomic<bool> stopping_{false};
   std::mutex frame_mutex_;  ///< HTTP threads only: the JPEG cache
   std::unique_ptr<FrameCache> frame_;
   std::mutex trigger_mutex_;  ///< one LOCATE from the page at a time
 };
+
+/// SIGHUP's `http:` step (main thread): returns the server to keep running. Unchanged options
+/// keep `running` as it is (a server that could not bind at start is tried again);
+/// `http.enabled: false` stops it; otherwise a new server is started with `now`. When that fails
+/// (the new address cannot be bound) the old one keeps serving and the error names the key.
+std::unique_ptr<StatusHttpServer> reload_status_http(std::unique_ptr<StatusHttpServer> running,
+                                                     const config::HttpOptions& now,
+                                                     Daemon& daemon);
 
 }  // namespace labelpose::server

@@ -1,8 +1,13 @@
 // SPDX-License-Identifier: Apache-2.0
 // labelposed's status page end to end: every endpoint over 127.0.0.1 against the Modbus result,
 // /metrics in the Prometheus text format, /healthz on camera loss, the LOCATE button, Chromium.
+#include <arpa/inet.h>
 #include <httplib.h>
+#include <netinet/in.h>
+#include <signal.h>
+#include <sys/socket.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <catch2/catch.hpp>
 #include <cstdio>
@@ -420,6 +425,91 @@ TEST_CASE("status page: the LOCATE button exists only with http.allow_trigger",
   CHECK(view.status == 0);
   CHECK(wait_last(http, static_cast<std::uint16_t>(id))["label_count"] == view.label_count);
   CHECK(daemon.wait_log("from the status page: OK", seconds(5)));
+}
+
+// A socket of the test's own listening on 127.0.0.1 (closed at the end), so a port is in use.
+struct Listener {
+  Listener() {
+    fd = ::socket(AF_INET, SOCK_STREAM, 0);
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    socklen_t len = sizeof a;
+    if (::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0 && ::listen(fd, 1) == 0 &&
+        ::getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len) == 0)
+      port = ntohs(a.sin_port);
+  }
+  ~Listener() { ::close(fd); }
+  Listener(const Listener&) = delete;
+  Listener& operator=(const Listener&) = delete;
+  int fd = -1;
+  int port = 0;
+};
+
+// GET /api/status on `port`: the HTTP status, 0 when nothing answers (refused).
+int status_code_on(int port) {
+  httplib::Client client("127.0.0.1", port);
+  client.set_connection_timeout(2, 0);
+  client.set_read_timeout(10, 0);
+  auto res = client.Get("/api/status");
+  return res ? res->status : 0;
+}
+
+TEST_CASE("status page: SIGHUP applies http: a new port, a port in use, enabled: false",
+          "[integration][threads]") {
+  TempDir dir;
+  (void)write_scene(dir.path(), three_labels());
+  const std::string config = config_with_http(dir, "");
+  DaemonProcess daemon(dir.path());
+  REQUIRE(daemon.start(config));
+  const int old_port = http_port_of(daemon);
+  REQUIRE(old_port > 0);
+  REQUIRE(status_code_on(old_port) == 200);
+
+  // http.port changed: the page moves to the new port and the old one is closed.
+  const int new_port = free_tcp_port();
+  REQUIRE(new_port > 0);
+  REQUIRE(write_config(dir.path(), "labelposed.yaml",
+                       "http:\n  port: " + std::to_string(new_port) + "\n") == config);
+  daemon.send_signal(SIGHUP);
+  REQUIRE(daemon.wait_ready_again(seconds(30)));
+  INFO(daemon.log());
+  REQUIRE(daemon.wait_log("reload: " + config + " applied", seconds(10)));
+  CHECK(daemon.count_log("reload: http: status page now on http://127.0.0.1:" +
+                         std::to_string(new_port) + "/") == 1);
+  Http moved(new_port);
+  CHECK(moved.get_json("/api/status")["http"]["port"] == new_port);
+  CHECK(status_code_on(old_port) == 0);
+
+  // A port another program holds: the reload applies, the error names http.port, and the page
+  // stays where it was.
+  Listener busy;
+  REQUIRE(busy.port > 0);
+  REQUIRE(write_config(dir.path(), "labelposed.yaml",
+                       "http:\n  port: " + std::to_string(busy.port) + "\n") == config);
+  daemon.send_signal(SIGHUP);
+  REQUIRE(daemon.wait_ready_again(seconds(30)));
+  REQUIRE(daemon.wait_log(
+      "http.port: http: cannot listen on 127.0.0.1:" + std::to_string(busy.port), seconds(10)));
+  CHECK(daemon.count_log("reload: " + config + " applied") == 2);
+  CHECK(moved.get_json("/api/status")["http"]["port"] == new_port);
+  // The PLC is served as before.
+  PlcClient plc(daemon.port());
+  const auto located = plc.run(kLocate, 0, 1);
+  REQUIRE(located);
+  CHECK(located->status == 0);
+
+  // http.enabled: false stops the page; the daemon keeps serving the PLC.
+  REQUIRE(write_config(dir.path(), "labelposed.yaml", "http:\n  enabled: false\n") == config);
+  daemon.send_signal(SIGHUP);
+  REQUIRE(daemon.wait_ready_again(seconds(30)));
+  REQUIRE(daemon.wait_log("status page stopped (http.enabled: false)", seconds(10)));
+  CHECK(status_code_on(new_port) == 0);
+  const auto again = plc.run(kLocate, 0, 2);
+  REQUIRE(again);
+  CHECK(again->status == 0);
+  daemon.send_signal(SIGTERM);
+  CHECK(daemon.wait_exit(seconds(20)) == 0);
 }
 
 TEST_CASE("status page in headless Chromium: image and one table row per label",
