@@ -12,17 +12,27 @@
 // (exit 1 only when a LOCATE is lost or the daemon does not start).
 //   bench_status_load [--blocks N (6)] [--requests N per block (30)] [--clients N (20)]
 //                     [--hz F (5)] [--jpeg 0: /frames/last.jpg left out of the mix]
+//                     [--keep-log PATH: the daemon's log, written there at the end]
+// Also prints the CPU the daemon used per second of each phase, split into its threads at nice 0
+// (camera, pipeline, Modbus, OpenCV's workers) and at nice +10 (HTTP), and the pollers' own CPU,
+// and the load average at start and end (the machine is shared: read the figures with it).
+#include <dirent.h>
 #include <httplib.h>
 #include <signal.h>
+#include <sys/resource.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <fstream>
+#include <iterator>
 #include <map>
 #include <mutex>
 #include <optional>
+#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
@@ -77,20 +87,63 @@ void http_poller(int port, int first, int paths, double hz, const std::atomic<bo
   }
 }
 
+/// CPU seconds (user + system) used so far by the threads of `pid`, split by the threads' nice
+/// value: the daemon's HTTP threads run at +10, so this shows what the page costs and where.
+std::map<int, double> cpu_by_nice(pid_t pid) {
+  std::map<int, double> out;
+  const std::string dir = "/proc/" + std::to_string(pid) + "/task";
+  DIR* d = opendir(dir.c_str());
+  if (d == nullptr) return out;
+  const double tick = static_cast<double>(sysconf(_SC_CLK_TCK));
+  while (const dirent* e = readdir(d)) {
+    if (e->d_name[0] == '.') continue;
+    std::ifstream in(dir + "/" + e->d_name + "/stat");
+    std::string line;
+    std::getline(in, line);
+    const auto close = line.rfind(')');  // the command name may hold spaces
+    if (close == std::string::npos) continue;
+    std::istringstream fields(line.substr(close + 2));
+    std::vector<std::string> f{std::istream_iterator<std::string>(fields), {}};
+    // After the name: state(0) ... utime(11) stime(12) ... nice(16).
+    if (f.size() < 17) continue;
+    out[std::stoi(f[16])] += (std::stod(f[11]) + std::stod(f[12])) / tick;
+  }
+  closedir(d);
+  return out;
+}
+
+std::string loadavg() {
+  std::ifstream in("/proc/loadavg");
+  std::string a, b, c;
+  in >> a >> b >> c;
+  return a + " " + b + " " + c;
+}
+
+double self_cpu_s() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return static_cast<double>(u.ru_utime.tv_sec + u.ru_stime.tv_sec) +
+         static_cast<double>(u.ru_utime.tv_usec + u.ru_stime.tv_usec) / 1e6;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   int blocks = 6, requests = 30, clients = 20;
   double hz = 5;
   bool jpeg = true;
+  std::string keep_log;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (i + 1 >= argc) {
       std::fprintf(stderr, "bench_status_load: %s needs a value\n", a.c_str());
       return 2;
     }
-    const double value = std::atof(argv[++i]);
-    if (a == "--blocks")
+    const std::string text = argv[++i];
+    const double value = std::atof(text.c_str());
+    if (a == "--keep-log")
+      keep_log = text;
+    else if (a == "--blocks")
       blocks = static_cast<int>(value);
     else if (a == "--requests")
       requests = static_cast<int>(value);
@@ -155,6 +208,8 @@ int main(int argc, char** argv) {
   std::vector<double> plc_ms[2], cycle_ms[2];  // [0] quiet, [1] polled
   HttpTotals totals;
   double polled_s = 0;
+  double phase_s[2] = {0, 0}, daemon_cpu[2][2] = {{0, 0}, {0, 0}}, bench_cpu[2] = {0, 0};
+  const std::string load_start = loadavg();
   int lost = 0;
   for (int b = 0; b < blocks; ++b) {
     const int polled = b % 2;
@@ -167,6 +222,8 @@ int main(int argc, char** argv) {
       std::this_thread::sleep_for(std::chrono::milliseconds(500));  // all of them running
     }
     const auto t0 = Clock::now();
+    const auto cpu0 = cpu_by_nice(daemon.pid());
+    const double self0 = self_cpu_s();
     for (int i = 0; i < requests; ++i) {
       const auto r = locate();
       if (!r) {
@@ -176,7 +233,15 @@ int main(int argc, char** argv) {
       plc_ms[polled].push_back(r->first);
       cycle_ms[polled].push_back(r->second);
     }
-    if (polled) polled_s += std::chrono::duration<double>(Clock::now() - t0).count();
+    const double block_s = std::chrono::duration<double>(Clock::now() - t0).count();
+    auto cpu1 = cpu_by_nice(daemon.pid());
+    for (const auto& [nice, s] : cpu1) {
+      const double before = cpu0.count(nice) ? cpu0.at(nice) : 0.0;
+      daemon_cpu[polled][nice > 0 ? 1 : 0] += s - before;
+    }
+    bench_cpu[polled] += self_cpu_s() - self0;
+    phase_s[polled] += block_s;
+    if (polled) polled_s += block_s;
     stop = true;
     for (auto& t : pollers) t.join();
     std::printf("block %d (%s): cycle_ms p99 so far quiet %.0f, polled %.0f\n", b,
@@ -186,6 +251,7 @@ int main(int argc, char** argv) {
   }
   daemon.send_signal(SIGTERM);
   (void)daemon.wait_exit(std::chrono::seconds(20));
+  if (!keep_log.empty()) std::ofstream(keep_log) << daemon.log();
 
   long http_ok = 0;
   std::string by_path;
@@ -197,6 +263,13 @@ int main(int argc, char** argv) {
               polled_s > 0 ? double(http_ok) / polled_s : 0.0, by_path.c_str(), totals.errors,
               double(totals.bytes) / 1e6);
   const char* names[2] = {"quiet ", "polled"};
+  std::printf("load average: %s at start, %s at end\n", load_start.c_str(), loadavg().c_str());
+  for (int p = 0; p < 2; ++p) {
+    const double t = phase_s[p] > 0 ? phase_s[p] : 1;
+    std::printf(
+        "%s CPU per second: daemon %.2f at nice 0 + %.2f at nice +10 (HTTP), bench itself %.2f\n",
+        names[p], daemon_cpu[p][0] / t, daemon_cpu[p][1] / t, bench_cpu[p] / t);
+  }
   for (int p = 0; p < 2; ++p) {
     std::printf(
         "%s (%zu LOCATEs): cycle_ms median %.0f p99 %.0f | trigger -> done_id median %.1f p99 %.1f "
