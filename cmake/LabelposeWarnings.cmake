@@ -15,6 +15,16 @@ endif()
 if(NOT LABELPOSE_SANITIZE STREQUAL "" AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
   target_compile_options(labelpose_build_options INTERFACE -Wno-error=maybe-uninitialized)
 endif()
+# Sanitizer builds compile with -O1 -g1 (after the build type's -O2 -g, so these win) unless the
+# build type is Debug: -g1 keeps the line tables the sanitizers' stack traces need (file:line of
+# every frame) and drops the variable and type info only a debugger uses. Measured on five of our
+# heaviest files under TSan, -O1 -g1 took 0.6x the compile CPU of -O2 -g and made objects 3-8x
+# smaller (faster links); CI builds both sanitizer trees, so this is most of its build time.
+# -O1 is the optimisation level the ASan and TSan manuals recommend for tests; the runtime of the
+# sanitized suite is dominated by Debian's uninstrumented OpenCV either way (docs/reliability.md).
+if(NOT LABELPOSE_SANITIZE STREQUAL "")
+  target_compile_options(labelpose_build_options INTERFACE $<$<NOT:$<CONFIG:Debug>>:-O1 -g1>)
+endif()
 if(LABELPOSE_SANITIZE STREQUAL "address")
   target_compile_options(labelpose_build_options INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   target_link_options(labelpose_build_options INTERFACE -fsanitize=address,undefined)
