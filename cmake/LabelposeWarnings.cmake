@@ -20,8 +20,9 @@ endif()
 # every frame) and drops the variable and type info only a debugger uses. Measured on five of our
 # heaviest files under TSan, -O1 -g1 took 0.6x the compile CPU of -O2 -g and made objects 3-8x
 # smaller (faster links); CI builds both sanitizer trees, so this is most of its build time.
-# -O1 is the optimisation level the ASan and TSan manuals recommend for tests; the runtime of the
-# sanitized suite is dominated by Debian's uninstrumented OpenCV either way (docs/reliability.md).
+# -O1 is the level the ASan and TSan manuals suggest; it costs some run time in our own code
+# (`labelpose detect` on the sample pair under TSan: 2.6-3.4 s user CPU against 2.0-2.7 s at -O2 -g,
+# on a loaded machine), less than the build time it saves (docs/reliability.md, "CI").
 if(NOT LABELPOSE_SANITIZE STREQUAL "")
   target_compile_options(labelpose_build_options INTERFACE $<$<NOT:$<CONFIG:Debug>>:-O1 -g1>)
 endif()
