@@ -46,8 +46,23 @@ constexpr bool kRejectInconsistentCorners = true;
 struct RefinedQuad {
   LabelQuad quad;
   std::array<cv::Point2d, 4> normalised{};
+  /// Side k (corner k to k+1) is not one straight edge along most of its length (edge support
+  /// below kMinSideSupport); the two sides at a cut corner never are.
+  std::array<bool, 4> weak_side{};
   bool ok = false;
 };
+
+// Weak sides one image may show and still go on to matching. An occluding box's corner over a
+// side weakens it; so do print next to the outline, the edge of the box close by, or a poor
+// start from the detector. reconstruct() tells them apart once the outlines are paired: it finds
+// the weak image's outline again from the other image's, and only an occluder keeps it weak.
+constexpr int kMaxWeakSidesPerImage = 2;
+// Half width of the band the edge refiner searches when it starts from an outline carried over
+// from the other image through the plane (px): that start is within a fraction of a pixel.
+constexpr double kTransferredBandPx = 1.5;
+// Edge support a weak side must reach when found again that way: from such a start a clean edge
+// lines up along nearly all of its length; an occluder over a tenth of the side does not.
+constexpr double kRefoundSideSupport = 0.9;
 
 template <typename F>
 void parallel(int n, int threads, F&& f) {
@@ -139,7 +154,6 @@ std::vector<RefinedQuad> Pipeline::Impl::refine(const cv::Mat& gray, const Label
   const cv::Matx33d& M = left ? calib.M1 : calib.M2;
   const cv::Mat& D = left ? calib.D1 : calib.D2;
   std::vector<RefinedQuad> out(det.quads.size());
-  std::vector<char> partly_hidden(det.quads.size(), 0);
   const bool fast = options.method == PipelineMethod::fast;
   parallel(static_cast<int>(out.size()), options.threads, [&](int i) {
     RefinedQuad& r = out[i];
@@ -151,13 +165,12 @@ std::vector<RefinedQuad> Pipeline::Impl::refine(const cv::Mat& gray, const Label
         r.quad.corners_px = q.corners_px;
         r.normalised = q.corners_normalised;
         have_normalised = true;
-        // A side that is not one straight edge along most of its length has something over it
-        // (an occluding box's corner): not a fully visible label. A cut corner shortens the two
-        // sides that meet there (side k runs from corner k to k+1).
+        // A cut corner shortens the two sides that meet there (side k runs from corner k to
+        // k+1).
         for (int k = 0; k < 4; ++k) {
           const int cut = r.quad.cut_index;
           const bool shortened = cut >= 0 && (k == cut || (k + 1) % 4 == cut);
-          if (!shortened && q.edge_support[k] < kMinSideSupport) partly_hidden[i] = 1;
+          r.weak_side[k] = !shortened && q.edge_support[k] < kMinSideSupport;
         }
       } else {
         refine_corners_subpix(gray, r.quad, options.detection.corner_window_px);
@@ -172,7 +185,8 @@ std::vector<RefinedQuad> Pipeline::Impl::refine(const cv::Mat& gray, const Label
     }
     r.quad.centroid_px = cv::Point2d(0, 0);
     for (const auto& p : r.quad.corners_px) r.quad.centroid_px += 0.25 * p;
-    r.ok = !partly_hidden[i] &&
+    const auto weak = std::count(r.weak_side.begin(), r.weak_side.end(), true);
+    r.ok = weak <= kMaxWeakSidesPerImage &&
            quad_inside(r.quad.corners_px, gray.size(), options.detection.border_margin_px);
   });
   return out;
@@ -232,9 +246,11 @@ bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const Ref
     }
   }
   std::array<cv::Point2d, 4> right_px{}, right_norm{};
+  std::array<bool, 4> right_weak{};  // right side k pairs with left side k
   for (int k = 0; k < 4; ++k) {
     right_px[k] = rq.quad.corners_px[(k + shift) % 4];
     right_norm[k] = rq.normalised[(k + shift) % 4];
+    right_weak[k] = rq.weak_side[(k + shift) % 4];
   }
 
   if (fast) {
@@ -290,6 +306,37 @@ bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const Ref
           lq.quad.cut_corner = rq.quad.cut_corner;
           if (count_bad() >= 2) lq = old;
         }
+      }
+    }
+    // Weak sides (as first found: an outline found again above keeps its flags). The same side
+    // weak in both images has something over it in both views. A side weak in one image only:
+    // that image's outline is found again, starting from the other image's carried through the
+    // plane, and must come out whole; an occluder keeps it weak.
+    const bool left_weak = std::count(lq.weak_side.begin(), lq.weak_side.end(), true) > 0;
+    const bool right_weak_any = std::count(right_weak.begin(), right_weak.end(), true) > 0;
+    for (int k = 0; k < 4; ++k)
+      if (lq.weak_side[k] && right_weak[k]) return false;
+    if (left_weak || right_weak_any) {
+      EdgeRefinerOptions narrow = edge_options;
+      narrow.search_px = std::min(narrow.search_px, kTransferredBandPx);
+      std::array<cv::Point2d, 4> guess{};
+      if (right_weak_any) {
+        if (!transfer_corners(calib, plane, lq.normalised, true, guess)) return false;
+        const QuadRefinement q = refine_quad_edges(rg, guess, calib.M2, calib.D2, narrow);
+        if (!whole_outline(q, rg.size())) return false;
+        for (int k = 0; k < 4; ++k)
+          if (right_weak[k] && q.edge_support[k] < kRefoundSideSupport) return false;
+        right_px = q.corners_px;
+        right_norm = q.corners_normalised;
+      }
+      if (left_weak) {
+        if (!transfer_corners(calib, plane, right_norm, false, guess)) return false;
+        const QuadRefinement q = refine_quad_edges(lg, guess, calib.M1, calib.D1, narrow);
+        if (!whole_outline(q, lg.size())) return false;
+        for (int k = 0; k < 4; ++k)
+          if (lq.weak_side[k] && q.edge_support[k] < kRefoundSideSupport) return false;
+        lq.quad.corners_px = q.corners_px;
+        lq.normalised = q.corners_normalised;
       }
     }
     // One inconsistent pair is usually one corner badly localised in one image (weak edge, print
