@@ -37,6 +37,8 @@ constexpr double kMinSideSupport = 0.85;
 constexpr double kCornerAgreementSigmas = 6.0;
 // Corners of a real label meet at right angles: |cos| of the worst 3D corner angle, at most.
 constexpr double kMaxCornerCos = 0.3;
+// The largest angle (rad) the corners' depth noise may excuse (45 degrees).
+constexpr double kMaxAngleNoise = 0.785;
 // Rejecting labels whose corners disagree between the images (an occlusion test) cost far more
 // recall than it gained precision on the benchmark scenes: inconsistent corners are left out of
 // the plane instead (see docs/pipeline.md, known problems).
@@ -362,20 +364,27 @@ bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const Ref
     if (Xc.size() == 4) {
       const PlaneFit corner_fit = fit_plane_lsq(Xc, {});
       const double corner_sigma = depth_sigma_mm(calib, z_med, kCornerSigmaPx);
-      double max_cos = 0;
+      // Right angles, as far as the corners' depth noise lets them show: a corner's depth error
+      // turns each side through about sigma / length, which on a small label far away is more
+      // than kMaxCornerCos allows.
+      bool square = true;
       for (int k = 0; k < 4; ++k) {
         const cv::Vec3d e1 = Xc[(k + 1) % 4] - Xc[k], e0 = Xc[(k + 3) % 4] - Xc[k];
-        max_cos = std::max(max_cos, std::abs(e1.dot(e0)) / (cv::norm(e1) * cv::norm(e0) + 1e-12));
+        const double l1 = cv::norm(e1), l0 = cv::norm(e0);
+        const double cos_k = std::abs(e1.dot(e0)) / (l1 * l0 + 1e-12);
+        const double noise_rad = o.reconstruction.plane_inlier_sigma * corner_sigma *
+                                 std::sqrt(1.0 / (l1 * l1 + 1e-12) + 1.0 / (l0 * l0 + 1e-12));
+        const double allowed =
+            std::max(kMaxCornerCos, std::sin(std::min(noise_rad, kMaxAngleNoise)));
+        if (cos_k > allowed) square = false;
       }
       if (kRejectInconsistentCorners &&
           (!corner_fit.ok ||
-           corner_fit.rms_mm > o.reconstruction.plane_inlier_sigma * corner_sigma ||
-           max_cos > kMaxCornerCos)) {
+           corner_fit.rms_mm > o.reconstruction.plane_inlier_sigma * corner_sigma || !square)) {
         return false;
       }
       if (!corner_fit.ok ||
-          corner_fit.rms_mm > o.reconstruction.plane_inlier_sigma * corner_sigma ||
-          max_cos > kMaxCornerCos) {
+          corner_fit.rms_mm > o.reconstruction.plane_inlier_sigma * corner_sigma || !square) {
         Xc.clear();  // inconsistent corners: the feature plane alone
         Xc_left.clear();
       }
