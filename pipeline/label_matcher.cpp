@@ -57,6 +57,8 @@ cv::Rect label_box(const LabelQuad& q, int margin, cv::Size size) {
 
 constexpr double kSiftContrast = 0.04;
 constexpr double kMaskShrinkPx = 2.0;
+// Shorter side (px) a label crop is reduced to before SIFT when it is larger.
+constexpr double kFeatureShortSidePx = 48.0;
 
 }  // namespace
 
@@ -81,7 +83,15 @@ LabelFeatures extract_label_features(const cv::Mat& gray, const LabelQuad& quad,
   // OpenCV's SIFT doubles its input before the first octave. The features only seed the plane
   // (corners and the photometric refinement decide it), so a crop halved first gives SIFT the
   // label at its own resolution and costs a quarter of the time.
-  const double scale = options.feature_scale;
+  // Large labels (close rigs) are reduced so their shorter side spans kFeatureShortSidePx: that
+  // still gives SIFT its features per label, at a fraction of the cost.
+  double short_side = 1e300;
+  for (int k = 0; k < 2; ++k) {
+    const double a = cv::norm(quad.corners_px[k + 1] - quad.corners_px[k]);
+    const double b = cv::norm(quad.corners_px[(k + 3) % 4] - quad.corners_px[k + 2]);
+    short_side = std::min(short_side, 0.5 * (a + b));
+  }
+  const double scale = std::min(options.feature_scale, kFeatureShortSidePx / short_side);
   cv::Mat crop = gray(box), small_mask = mask;
   if (scale < 0.999) {
     cv::resize(gray(box), crop, cv::Size(), scale, scale, cv::INTER_AREA);

@@ -58,8 +58,9 @@ struct MatchingOptions {
   double epipolar_threshold_px = 1.5;  ///< sqrt(d(x',Fx)² + d(x,Fᵀx')²) at most, undistorted px
   int min_label_matches = 6;           ///< fewer votes: the left/right pair is not accepted
   int roi_margin_px = 6;               ///< crop margin around each label for SIFT
-  double feature_scale = 1.0;          ///< label crops are resized by this before SIFT (0.25..1]
-  double centroid_band_px = 40;        ///< right label candidates: left centroid's epipolar band
+  double feature_scale = 1.0;    ///< label crops are resized by at most this before SIFT (0.25..1];
+                                 ///< larger labels are reduced to a 48 px shorter side
+  double centroid_band_px = 40;  ///< right label candidates: left centroid's epipolar band
   Status validate() const;
 };
 
