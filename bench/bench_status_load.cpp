@@ -13,6 +13,10 @@
 //   bench_status_load [--blocks N (6)] [--requests N per block (30)] [--clients N (20)]
 //                     [--hz F (5)] [--jpeg 0: /frames/last.jpg left out of the mix]
 //                     [--keep-log PATH: the daemon's log, written there at the end]
+//                     [--poller-nice N (19): the pollers' nice value]
+// The pollers stand in for browsers on other machines, whose CPU the daemon never shares; here
+// they run on its two cores, so by default at nice 19 (their kernel-side networking, which both
+// ends of loopback share, still counts). --poller-nice 0 puts them level with the daemon.
 // Also prints the CPU the daemon used per second of each phase, split into its threads at nice 0
 // (camera, pipeline, Modbus, OpenCV's workers) and at nice +10 (HTTP), and the pollers' own CPU,
 // and the load average at start and end (the machine is shared: read the figures with it).
@@ -61,8 +65,10 @@ struct HttpTotals {
   long bytes = 0;
 };
 
-void http_poller(int port, int first, int paths, double hz, const std::atomic<bool>& stop,
-                 HttpTotals& totals) {
+void http_poller(int port, int first, int paths, double hz, int nice_value,
+                 const std::atomic<bool>& stop, HttpTotals& totals) {
+  // Linux: setpriority on a thread id sets that thread's nice value alone.
+  (void)setpriority(PRIO_PROCESS, static_cast<id_t>(gettid()), nice_value);
   static const char* const kPaths[] = {"/", "/api/status", "/api/last", "/frames/last.jpg"};
   const auto period =
       std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(1.0 / hz));
@@ -132,6 +138,7 @@ int main(int argc, char** argv) {
   int blocks = 6, requests = 30, clients = 20;
   double hz = 5;
   bool jpeg = true;
+  int poller_nice = 19;
   std::string keep_log;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -153,6 +160,8 @@ int main(int argc, char** argv) {
       hz = value;
     else if (a == "--jpeg")
       jpeg = value != 0;
+    else if (a == "--poller-nice")
+      poller_nice = static_cast<int>(value);
     else {
       std::fprintf(stderr, "bench_status_load: unknown option %s\n", a.c_str());
       return 2;
@@ -179,8 +188,9 @@ int main(int argc, char** argv) {
   const int http_port = std::atoi(log.c_str() + log.find(needle) + needle.size());
   std::printf(
       "bench_status_load: labelposed pid %d, Modbus 127.0.0.1:%d, HTTP 127.0.0.1:%d; "
-      "%d blocks of %d LOCATEs, quiet/polled alternating, %d HTTP clients at %.0f Hz\n",
-      static_cast<int>(daemon.pid()), daemon.port(), http_port, blocks, requests, clients, hz);
+      "%d blocks of %d LOCATEs, quiet/polled alternating, %d HTTP clients at %.0f Hz (nice %d)\n",
+      static_cast<int>(daemon.pid()), daemon.port(), http_port, blocks, requests, clients, hz,
+      poller_nice);
   std::fflush(stdout);
 
   itest::PlcClient plc(daemon.port());
@@ -217,8 +227,8 @@ int main(int argc, char** argv) {
     std::vector<std::thread> pollers;
     if (polled) {
       for (int c = 0; c < clients; ++c)
-        pollers.emplace_back(http_poller, http_port, c, jpeg ? 4 : 3, hz, std::cref(stop),
-                             std::ref(totals));
+        pollers.emplace_back(http_poller, http_port, c, jpeg ? 4 : 3, hz, poller_nice,
+                             std::cref(stop), std::ref(totals));
       std::this_thread::sleep_for(std::chrono::milliseconds(500));  // all of them running
     }
     const auto t0 = Clock::now();
