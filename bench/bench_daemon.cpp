@@ -28,21 +28,16 @@
 #include <thread>
 #include <vector>
 
+#include "bench/bench_stats.hpp"
 #include "pipeline/stereo_calibration.hpp"
 #include "protocol/register_map.hpp"
 #include "tests/support/scene_renderer.hpp"
 
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
+using labelpose::bench::percentile;
 
 namespace {
-
-double percentile(std::vector<double> v, double p) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  const auto i = static_cast<std::size_t>(p * static_cast<double>(v.size() - 1) + 0.5);
-  return v[std::min(i, v.size() - 1)];
-}
 
 std::string proc_status(pid_t pid, const char* key) {
   std::ifstream in("/proc/" + std::to_string(pid) + "/status");

@@ -39,6 +39,7 @@
 #include <thread>
 #include <vector>
 
+#include "bench/bench_stats.hpp"
 #include "pipeline/stereo_calibration.hpp"
 #include "protocol/register_map.hpp"
 #include "tests/integration/daemon_harness.hpp"
@@ -49,18 +50,12 @@ namespace itest = labelpose::itest;
 namespace reg = labelpose::protocol::reg;
 using labelpose::protocol::PlcStatus;
 using Clock = std::chrono::steady_clock;
+using labelpose::bench::percentile;
 
 namespace {
 
 constexpr double kSameMm = 0.5;    // a result re-computed on the same image: identical
 constexpr double kTruthMm = 20.0;  // a label's centroid against the renderer's truth
-
-double percentile(std::vector<double> v, double p) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  const auto i = static_cast<std::size_t>(p * static_cast<double>(v.size() - 1) + 0.5);
-  return v[std::min(i, v.size() - 1)];
-}
 
 long vm_rss_kb(pid_t pid) {
   std::ifstream in("/proc/" + std::to_string(pid) + "/status");

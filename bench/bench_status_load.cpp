@@ -41,21 +41,16 @@
 #include <thread>
 #include <vector>
 
+#include "bench/bench_stats.hpp"
 #include "protocol/register_map.hpp"
 #include "tests/integration/daemon_harness.hpp"
 
 namespace itest = labelpose::itest;
 namespace reg = labelpose::protocol::reg;
 using Clock = std::chrono::steady_clock;
+using labelpose::bench::percentile;
 
 namespace {
-
-double percentile(std::vector<double> v, double p) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  const auto i = static_cast<std::size_t>(p * static_cast<double>(v.size() - 1) + 0.5);
-  return v[std::min(i, v.size() - 1)];
-}
 
 /// One status-page poller: the four paths in turn, `hz` GETs per second, until `stop`.
 struct HttpTotals {
