@@ -39,9 +39,9 @@ constexpr double kCornerAgreementSigmas = 6.0;
 constexpr double kMaxCornerCos = 0.3;
 // The largest angle (rad) the corners' depth noise may excuse (45 degrees).
 constexpr double kMaxAngleNoise = 0.785;
-// Rejecting labels whose corners disagree between the images (an occlusion test) cost far more
-// recall than it gained precision on the benchmark scenes: inconsistent corners are left out of
-// the plane instead (see docs/pipeline.md, known problems).
+// Reject labels whose corners disagree between the images (the occlusion test): 2+ corner pairs
+// off the epipolar line, or four corners that are not a planar right-angled outline. Off, such
+// corners would only be left out of the plane.
 constexpr bool kRejectInconsistentCorners = true;
 
 // A quad after full-resolution refinement, with its corners in normalised coordinates.
@@ -321,22 +321,28 @@ bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const Ref
     if (left_weak || right_weak_any) {
       EdgeRefinerOptions narrow = edge_options;
       narrow.search_px = std::min(narrow.search_px, kTransferredBandPx);
-      std::array<cv::Point2d, 4> guess{};
-      if (right_weak_any) {
-        if (!transfer_corners(calib, plane, lq.normalised, true, guess)) return false;
-        const QuadRefinement q = refine_quad_edges(rg, guess, calib.M2, calib.D2, narrow);
-        if (!whole_outline(q, rg.size())) return false;
+      // The outline in one image found again from the other's; it must come out whole, with
+      // its weak sides at kRefoundSideSupport.
+      auto refind = [&](bool into_right, const std::array<cv::Point2d, 4>& from_normalised,
+                        const std::array<bool, 4>& weak, QuadRefinement& q) {
+        std::array<cv::Point2d, 4> guess{};
+        if (!transfer_corners(calib, plane, from_normalised, into_right, guess)) return false;
+        const cv::Mat& img = into_right ? rg : lg;
+        q = refine_quad_edges(img, guess, into_right ? calib.M2 : calib.M1,
+                              into_right ? calib.D2 : calib.D1, narrow);
+        if (!whole_outline(q, img.size())) return false;
         for (int k = 0; k < 4; ++k)
-          if (right_weak[k] && q.edge_support[k] < kRefoundSideSupport) return false;
+          if (weak[k] && q.edge_support[k] < kRefoundSideSupport) return false;
+        return true;
+      };
+      QuadRefinement q;
+      if (right_weak_any) {
+        if (!refind(true, lq.normalised, right_weak, q)) return false;
         right_px = q.corners_px;
         right_norm = q.corners_normalised;
       }
       if (left_weak) {
-        if (!transfer_corners(calib, plane, right_norm, false, guess)) return false;
-        const QuadRefinement q = refine_quad_edges(lg, guess, calib.M1, calib.D1, narrow);
-        if (!whole_outline(q, lg.size())) return false;
-        for (int k = 0; k < 4; ++k)
-          if (lq.weak_side[k] && q.edge_support[k] < kRefoundSideSupport) return false;
+        if (!refind(false, right_norm, lq.weak_side, q)) return false;
         lq.quad.corners_px = q.corners_px;
         lq.normalised = q.corners_normalised;
       }
