@@ -2,6 +2,7 @@
 // AravisStereoSource against real Aravis fake GigE Vision cameras on two loopback addresses.
 #include <catch2/catch.hpp>
 #include <cstring>
+#include <map>
 #include <optional>
 #include <vector>
 
@@ -121,58 +122,71 @@ TEST_CASE("aravis gige: hardware trigger pairs frames by timestamp and not by or
   REQUIRE(std::holds_alternative<ld::GrabError>(r));
   CHECK(std::get<ld::GrabError>(r).code == ld::GrabErrorCode::kTimeout);
 
-  // A pulse written while the fake is between its trigger check and its frame is sometimes not
-  // seen; pulse again until each camera has filled one more frame (bounded).
+  // The fake takes a pending trigger at its next frame slot: it reads the register, clears it and
+  // fills the frame. So each camera gets exactly one pulse per frame and the test waits (bounded)
+  // for that frame; pulsing again while a slow fake is between clearing and filling would queue a
+  // second frame (a loaded TSan run did that). Returns the frame count each camera stamped.
   const auto fire = [](std::initializer_list<lt::TaggedFakeCamera*> cams) {
     std::vector<std::uint32_t> before;
     for (auto* c : cams) before.push_back(c->filled());
-    for (int attempt = 0; attempt < 20; ++attempt) {
-      // A real line reaches both cameras at once; two register writes are only "at once" if no
-      // frame slot of the fakes' shared time grid falls between them.
-      if (const auto us = (*cams.begin())->us_to_next_slot(); us < 15000) {
-        std::this_thread::sleep_for(std::chrono::microseconds(us + 3000));
-      }
+    // A real line reaches both cameras at once; two register writes are only "at once" if no
+    // frame slot of the fakes' shared time grid falls between them.
+    if (const auto us = (*cams.begin())->us_to_next_slot(); us < 15000) {
+      std::this_thread::sleep_for(std::chrono::microseconds(us + 3000));
+    }
+    for (auto* c : cams) c->pulse();
+    std::vector<std::uint32_t> after;
+    for (int wait = 0; wait < 1000 && after.empty(); ++wait) {
+      std::this_thread::sleep_for(5ms);
       std::size_t i = 0;
-      for (auto* c : cams) {
-        if (c->filled() == before[i++]) c->pulse();
+      bool all = true;
+      for (auto* c : cams) all = all && c->filled() > before[i++];
+      if (all) {
+        for (auto* c : cams) after.push_back(c->filled());
       }
-      std::this_thread::sleep_for(100ms);
-      std::size_t done = 0;
-      i = 0;
-      for (auto* c : cams) done += c->filled() > before[i++] ? 1 : 0;
-      if (done == cams.size()) return true;
     }
-    return false;
+    return after;
   };
-  const auto pulse_both = [&] { REQUIRE(fire({&left, &right})); };
-  // Should the two writes still land in different frame slots (a loaded machine), their frames are
-  // too far apart to pair: every pair is retried (bounded). A straddled pulse advances both
-  // cameras by one frame each, so a retry keeps the relation between the two frame counts.
-  const auto pulse_and_grab = [&] {
-    std::optional<ld::StereoFrame> pair;
-    for (int attempt = 0; attempt < 10 && !pair; ++attempt) {
-      pulse_both();
-      auto g = source.grab(1000ms);
-      if (auto* p = std::get_if<ld::StereoFrame>(&g)) pair = std::move(*p);
+  // Each pulse of both cameras is one event: the pair it yields must be those two frames. Pairs
+  // come oldest first, so a pair whose grab timed out on a loaded machine may arrive with a later
+  // grab; should the two writes land in different frame slots, their frames are too far apart to
+  // pair at all. Either way the test pulses again (bounded) and only asks that every pair is one
+  // pulse's two frames, and that the pair it waits for is one of a pulse from `first_left` on.
+  std::map<std::uint32_t, std::uint32_t> pulsed;  // left frame count -> right frame count
+  const auto pulse_and_grab = [&](std::uint32_t first_left) {
+    for (int attempt = 0; attempt < 10; ++attempt) {
+      const auto counts = fire({&left, &right});
+      REQUIRE(counts.size() == 2);
+      pulsed[counts[0]] = counts[1];
+      auto g = source.grab(3000ms);
+      auto* p = std::get_if<ld::StereoFrame>(&g);
+      if (p == nullptr) continue;
+      const std::uint32_t lc = count_of(p->left.image);
+      const std::uint32_t rc = count_of(p->right.image);
+      INFO("pair of left frame " << lc << " and right frame " << rc);
+      REQUIRE(pulsed.count(lc) == 1);
+      CHECK(pulsed[lc] == rc);
+      CHECK(std::abs(p->left.timestamp_ns - p->right.timestamp_ns) <= 10'000'000);
+      if (lc >= first_left) return std::move(*p);
     }
-    REQUIRE(pair);
-    return *pair;
+    FAIL("no pair from 10 pulses");
+    return ld::StereoFrame{};
   };
-  auto f = pulse_and_grab();
-  CHECK(count_of(f.left.image) == count_of(f.right.image));
+  auto f = pulse_and_grab(0);
   CHECK(f.left.image.at<unsigned char>(9, 9) == 70);
-  CHECK(std::abs(f.left.timestamp_ns - f.right.timestamp_ns) <= 10'000'000);
+  CHECK(f.right.image.at<unsigned char>(9, 9) == 170);
 
-  // The right camera misses a pulse: its partner-less left frame must be dropped, so from now on
-  // the left count runs one ahead of the right one.
-  REQUIRE(fire({&left}));
+  // The right camera misses a pulse: its partner-less left frame must be dropped, and from now on
+  // each pair has a left count one pulse further on than the right one.
+  const auto unpaired_before = source.counters().unpaired_frames;
+  const auto lone = fire({&left});
+  REQUIRE(lone.size() == 1);
   std::this_thread::sleep_for(100ms);
-  f = pulse_and_grab();
-  CHECK(count_of(f.left.image) == count_of(f.right.image) + 1);
-  CHECK(std::abs(f.left.timestamp_ns - f.right.timestamp_ns) <= 10'000'000);
-  CHECK(source.counters().unpaired_frames >= 1);
-  f = pulse_and_grab();
-  CHECK(count_of(f.left.image) == count_of(f.right.image) + 1);
+  for (int k = 0; k < 2; ++k) {
+    f = pulse_and_grab(lone[0] + 1);
+    CHECK(count_of(f.left.image) > count_of(f.right.image));
+  }
+  CHECK(source.counters().unpaired_frames > unpaired_before);
   source.close();
 }
 
