@@ -60,6 +60,13 @@ function(labelpose_set_options target)
     target_include_directories(${target} SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
     target_link_libraries(${target} PRIVATE opencv_core)
   endif()
+  # The shared precompiled headers (cmake/LabelposePch.cmake), unless the target has its own.
+  if(TARGET labelpose_pch)
+    get_target_property(reuse ${target} PRECOMPILE_HEADERS_REUSE_FROM)
+    if(NOT reuse)
+      target_precompile_headers(${target} REUSE_FROM labelpose_pch)
+    endif()
+  endif()
 endfunction()
 
 # labelpose_module(<folder> [PUBLIC_DEPS deps...] [PRIVATE_DEPS deps...])

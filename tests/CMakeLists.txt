@@ -19,9 +19,14 @@ function(labelpose_test_dir dir)
     LABELPOSE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     LABELPOSE_BINARY_DIR="${PROJECT_BINARY_DIR}"
     LABELPOSE_SHARED_DIR="${PROJECT_SOURCE_DIR}/../shared")
+  # Catch2 v2 is one large header: precompiled once per build with OpenCV's
+  # (cmake/LabelposePch.cmake), or once per test program where that is off.
+  if(TARGET labelpose_pch_tests)
+    target_precompile_headers(${exe} REUSE_FROM labelpose_pch_tests)
+  else()
+    target_precompile_headers(${exe} PRIVATE <catch2/catch.hpp>)
+  endif()
   labelpose_set_options(${exe})
-  # Catch2 v2 is one large header: precompile it once per test program instead of once per file.
-  target_precompile_headers(${exe} PRIVATE <catch2/catch.hpp>)
   # One label per test: catch_discover_tests splits a list value into separate property names, so
   # "drivers;threads" would silently drop 'threads'. Test names carry the folder ("drivers: ..."),
   # so `ctest -R '^drivers:'` selects by module; `ctest -L threads` selects what CI sanitizes.

@@ -11,6 +11,9 @@ target_compile_definitions(labelpose_tests_integration PRIVATE
   LABELPOSE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   LABELPOSED_PATH="$<TARGET_FILE:labelposed>"
   LABELPOSE_CLI_PATH="$<TARGET_FILE:labelpose>")
+if(TARGET labelpose_pch_tests)  # Catch2's and OpenCV's headers precompiled (cmake/LabelposePch.cmake)
+  target_precompile_headers(labelpose_tests_integration REUSE_FROM labelpose_pch_tests)
+endif()
 labelpose_set_options(labelpose_tests_integration)
 add_dependencies(labelpose_tests_integration labelposed labelpose)
 # Label `threads` (one label only: catch_discover_tests splits a list): CI runs these under ASan
