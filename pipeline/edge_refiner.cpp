@@ -33,6 +33,9 @@ constexpr double kCentroidPx = 1.25;
 constexpr double kSupportPx = 0.5;
 // An outline peak must reach this fraction of the strongest rising edge in its profile's band.
 constexpr double kOutlinePeakFraction = 0.35;
+// A first-pass side with fewer of its profiles on the fitted line than this is fitted again to
+// each profile's strongest rising edge (the pipeline calls a side under this share weak).
+constexpr double kRefitSupport = 0.85;
 
 // Bilinear sample of an 8-bit image; false outside the area where all four neighbours exist.
 bool sample_bilinear(const cv::Mat& gray, double x, double y, double& value) {
@@ -118,7 +121,7 @@ void ideal_to_raw(const std::vector<cv::Point2d>& ideal, const CameraModel& cam,
 // Samples profiles across the side a->b (ideal pixels) and fits a line to their edge points.
 EdgeFit fit_edge(const cv::Mat& gray, const CameraModel& cam, const cv::Point2d& a,
                  const cv::Point2d& b, const cv::Point2d& inside, double half_width_px,
-                 const EdgeRefinerOptions& opt) {
+                 const EdgeRefinerOptions& opt, bool strongest = false) {
   EdgeFit fit;
   const cv::Point2d ab = b - a;
   const double len = std::hypot(ab.x, ab.y);
@@ -179,8 +182,17 @@ EdgeFit fit_edge(const cv::Mat& gray, const CameraModel& cam, const cv::Point2d&
     for (int k = k_lo; k <= k_hi; ++k) gmax = std::max(gmax, polarity * g[k]);
     const double thr = std::max(opt.min_gradient, kOutlinePeakFraction * gmax);
     int kbest = -1;
+    if (strongest) {
+      double best_g = opt.min_gradient;
+      for (int k = k_lo; k <= k_hi; ++k) {
+        if (polarity * g[k] > best_g) {
+          best_g = polarity * g[k];
+          kbest = k;
+        }
+      }
+    }
     // From the outside in: k ascending when the inside lies along +nrm.
-    for (int i = 0; i <= k_hi - k_lo; ++i) {
+    for (int i = 0; i <= k_hi - k_lo && !strongest; ++i) {
       const int k = inward > 0 ? k_lo + i : k_hi - i;
       const double gk = polarity * g[k];
       if (gk < thr) continue;
@@ -340,6 +352,16 @@ QuadRefinement refine_quad_edges(const cv::Mat& gray, const std::array<cv::Point
     const cv::Point2d centre = 0.25 * (ideal[0] + ideal[1] + ideal[2] + ideal[3]);
     for (int i = 0; i < 4; ++i) {
       fits[i] = fit_edge(gray, cam, ideal[i], ideal[(i + 1) % 4], centre, half, options);
+      // A corner found at reduced resolution a few pixels off can put the box's own edge, just
+      // outside the label and weaker, into part of the first band: the outermost edges then mix
+      // the two and the side comes out tilted and weak. Each profile's strongest rising edge is
+      // the label's there; the fit with more of the side on its line is kept.
+      if (half == half_widths[0] &&
+          (!fits[i].ok || fits[i].on_line < kRefitSupport * fits[i].profiles)) {
+        const EdgeFit strong =
+            fit_edge(gray, cam, ideal[i], ideal[(i + 1) % 4], centre, half, options, true);
+        if (strong.ok && (!fits[i].ok || strong.on_line > fits[i].on_line)) fits[i] = strong;
+      }
       if (!fits[i].ok) {
         out.message = "edge refiner: too few edge points on side " + std::to_string(i);
         return out;

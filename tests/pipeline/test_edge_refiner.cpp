@@ -93,6 +93,50 @@ TEST_CASE("edge refiner fails cleanly without an outline") {
   CHECK(r.corners_px[0] == start[0]);
 }
 
+// A label close to its box's edge: the box edge (weaker: cardboard on a darker floor) runs 6 px
+// outside the label's top side. With the start corner at that end 3 px too high, part of the
+// first search band holds both edges; the outermost rising edge there is the box's. The side must
+// still come out on the label's edge, whole.
+TEST_CASE("edge refiner keeps to the label's edge when its box edge is in the band") {
+  constexpr int kSuper = 4;
+  const cv::Size size(320, 260);
+  cv::Mat big(size * kSuper, CV_8UC1, cv::Scalar(60));
+  auto rect = [&](double x0, double y0, double x1, double y1, int grey) {
+    // fillConvexPoly includes its last row and column.
+    const int l = cvRound(x0 * kSuper), t = cvRound(y0 * kSuper);
+    const int r = cvRound(x1 * kSuper) - 1, b = cvRound(y1 * kSuper) - 1;
+    const cv::Point pts[4] = {{l, t}, {r, t}, {r, b}, {l, b}};
+    cv::fillConvexPoly(big, pts, 4, cv::Scalar(grey));
+  };
+  rect(70, 94, 250, 200, 105);    // the box top
+  rect(100, 100, 220, 170, 215);  // the label: corners (100,100) (220,100) (220,170) (100,170)
+  rect(110, 150, 210, 165, 40);   // a printed bar
+  cv::Mat img;
+  cv::resize(big, img, size, 0, 0, cv::INTER_AREA);
+  cv::GaussianBlur(img, img, cv::Size(0, 0), 0.7);
+  cv::Mat noise(size, CV_16SC1);
+  cv::RNG(7).fill(noise, cv::RNG::NORMAL, 0, 2.0);
+  img.convertTo(img, CV_16SC1);
+  img += noise;
+  img.convertTo(img, CV_8UC1);
+  // Edges lie on pixel boundaries: pixel centres are at integer + 0.5 of the drawing grid.
+  const std::array<cv::Point2d, 4> truth = {cv::Point2d(99.5, 99.5), cv::Point2d(219.5, 99.5),
+                                            cv::Point2d(219.5, 169.5), cv::Point2d(99.5, 169.5)};
+  const cv::Matx33d K(1000, 0, 160, 0, 1000, 130, 0, 0, 1);
+  const cv::Mat D = cv::Mat::zeros(1, 5, CV_64F);
+  // Start corners 4-5 px off at the box edge's end: without the refit on each profile's strongest
+  // edge, these three starts end with the top side tilted onto the box edge (a weak side).
+  for (const cv::Point2d off : {cv::Point2d(0, -5), cv::Point2d(-3, -5), cv::Point2d(-4, -4)}) {
+    std::array<cv::Point2d, 4> start = truth;
+    start[0] += off;
+    const auto r = labelpose::refine_quad_edges(img, start, K, D, labelpose::EdgeRefinerOptions{});
+    INFO("start corner 0 moved by " << off << ": " << r.message);
+    REQUIRE(r.ok);
+    CHECK(max_corner_error(r.corners_px, truth) < 0.2);
+    for (int k = 0; k < 4; ++k) CHECK(r.edge_support[k] >= 0.85);
+  }
+}
+
 TEST_CASE("edge refiner options validate names the key") {
   labelpose::EdgeRefinerOptions opt;
   CHECK(opt.validate().ok());
