@@ -437,15 +437,28 @@ bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const Ref
     };
     if (o.refine.photometric) {
       const auto t = Clock::now();
-      PlaneInLeft initial{plane.normal, plane.offset_mm};
-      const PlaneRefinement pr = refine_plane_photometric(lg, rg, calib, lq.quad.corners_px,
-                                                          initial, photo_options, left_rays.get());
-      if (pr.ok) {
-        Plane refined;
-        refined.normal = pr.plane.normal;
-        refined.offset_mm = pr.plane.distance_mm;
-        // The refinement may not leave the stereo corners: when it does, it converged elsewhere.
-        if (agrees_with_corners(refined)) plane = refined;
+      // The refinement may not leave the stereo corners: when it does, it converged elsewhere.
+      auto refine_from = [&](const Plane& start, Plane& refined) {
+        const PlaneRefinement pr = refine_plane_photometric(
+            lg, rg, calib, lq.quad.corners_px, PlaneInLeft{start.normal, start.offset_mm},
+            photo_options, left_rays.get());
+        if (!pr.ok) return false;
+        Plane p;
+        p.normal = pr.plane.normal;
+        p.offset_mm = pr.plane.distance_mm;
+        if (!agrees_with_corners(p)) return false;
+        refined = p;
+        return true;
+      };
+      Plane refined;
+      if (refine_from(plane, refined)) {
+        plane = refined;
+      } else if (Xc.size() == 4) {
+        // Far away, the depth noise of a few dozen features can tilt their plane so far that the
+        // alignment started from it runs off (depth or normal change over its limits) or ends
+        // away from the corners. The four consistent stereo corners are a plane of their own.
+        const PlaneFit corner_plane = fit_plane_lsq(Xc, {});
+        if (corner_plane.ok && refine_from(corner_plane.plane, refined)) plane = refined;
       }
       refine_ms += ms_since(t);
     }
