@@ -321,10 +321,14 @@ void explain_scene(int index, const Scene& scene, const PipelineResult& res,
     const double side2_px = cv::norm(tl.pose.corners_left_px[3] - tl.pose.corners_left_px[0]);
     std::printf(
         "scene %d MISS truth %zu: %.0fx%.0f mm, %.0fx%.0f px, tilt %.0f deg, cut %d, "
-        "quad gap L %.1f px R %.1f px\n",
+        "quad gap L %.1f px R %.1f px, at L(%.0f,%.0f)\n",
         index, t, tl.pose.long_side_mm, tl.pose.short_side_mm, side_px, side2_px, tilt,
         tl.cut_corner_index, nearest_quad(ld, tl.pose.corners_left_px),
-        nearest_quad(rd, tl.pose.corners_right_px));
+        nearest_quad(rd, tl.pose.corners_right_px),
+        0.25 * (tl.pose.corners_left_px[0].x + tl.pose.corners_left_px[1].x +
+                tl.pose.corners_left_px[2].x + tl.pose.corners_left_px[3].x),
+        0.25 * (tl.pose.corners_left_px[0].y + tl.pose.corners_left_px[1].y +
+                tl.pose.corners_left_px[2].y + tl.pose.corners_left_px[3].y));
   }
   for (size_t d = 0; d < res.labels.size(); ++d) {
     const auto& l = res.labels[d];
