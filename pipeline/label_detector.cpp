@@ -11,6 +11,9 @@
 namespace labelpose {
 namespace {
 
+// Where the second look for a box's label puts its threshold, from the box's level (0) to the
+// paper's (1); the first is at 0.5 (find_inner_label).
+constexpr double kDensePrintLevel = 0.35;
 // Half size of the closing that merges a label's paper pieces (detection-resolution px).
 constexpr int kCloseRadius = 2;
 
@@ -193,12 +196,14 @@ bool point_in_quad(const std::array<cv::Point2d, 4>& c, const cv::Point2d& p) {
 
 // A box top that carries a label is itself a bright convex quad, and at detection resolution a
 // small, densely printed label may not survive as a region of its own. Inside every kept quad,
-// the paper (brighter than cardboard) is separated by Otsu's threshold at full resolution; when
+// the paper (brighter than cardboard) is separated by a threshold at full resolution; when
 // it forms a clearly smaller quad whose paper level stands out from the rest, that is the label.
 // `paper_over_band` (when given) receives the paper level minus the level of the band just inside
-// the outline: near 0 for a label, the label's contrast for a box.
+// the outline: near 0 for a label, the label's contrast for a box. `level` places the threshold
+// between the box's level (0) and the paper's (1).
 bool find_inner_label(const cv::Mat& gray, const LabelQuad& outer, const DetectionOptions& o,
-                      int close_px, LabelQuad& inner, double* paper_over_band = nullptr) {
+                      int close_px, LabelQuad& inner, double* paper_over_band = nullptr,
+                      double level = 0.5) {
   if (paper_over_band != nullptr) *paper_over_band = 0;
   std::array<cv::Point, 4> pts{};
   for (int i = 0; i < 4; ++i) {
@@ -213,8 +218,8 @@ bool find_inner_label(const cv::Mat& gray, const LabelQuad& outer, const Detecti
   cv::erode(mask, mask, cv::Mat(), cv::Point(-1, -1), 2);
   const cv::Mat roi = gray(box);
   // The box's own level from a band just inside its outline, the paper's from the bright end of
-  // the interior; the threshold halfway between. (Otsu on the whole interior splits ink from
-  // paper-and-cardboard instead when the label is densely printed.)
+  // the interior; the threshold between them at `level`. (Otsu on the whole interior splits ink
+  // from paper-and-cardboard instead when the label is densely printed.)
   cv::Mat core;
   const int band = std::max(3, static_cast<int>(0.08 * std::min(box.width, box.height)));
   cv::erode(mask, core, cv::Mat(), cv::Point(-1, -1), band);
@@ -249,7 +254,7 @@ bool find_inner_label(const cv::Mat& gray, const LabelQuad& outer, const Detecti
   // much of it; a box's band is cardboard all round.
   if (paper_over_band != nullptr) *paper_over_band = paper - quantile(ring_hist, n_ring, 0.75);
   if (paper - box_level < 0.5 * o.min_contrast) return false;
-  const int thr = (box_level + paper) / 2;
+  const int thr = static_cast<int>(box_level + level * (paper - box_level));
   cv::Mat bright;
   cv::threshold(roi, bright, thr, 255, cv::THRESH_BINARY);
   bright &= mask;
@@ -477,7 +482,13 @@ LabelDetections LabelDetector::detect(const cv::Mat& gray) {
     // i is a box carrying a label.
     keep[i] = 0;
     LabelQuad paper;
-    if (!find_inner_label(gray, to_full(cands[i]), options_, close_full, paper)) continue;
+    // A densely printed label's bright end is more print-greyed paper than paper, and halfway
+    // up to it the narrow paper margin breaks up along the outline: a lower threshold then.
+    if (!find_inner_label(gray, to_full(cands[i]), options_, close_full, paper) &&
+        !find_inner_label(gray, to_full(cands[i]), options_, close_full, paper, nullptr,
+                          kDensePrintLevel)) {
+      continue;
+    }
     // Brighter quads inside the paper outline are pieces of it (or the label itself): the paper
     // outline replaces them all.
     size_t host = cands.size();

@@ -14,6 +14,7 @@
 #include "pipeline/pipeline.hpp"
 #include "pipeline/reconstruction.hpp"
 #include "pipeline/result_json.hpp"
+#include "tests/support/scene_renderer.hpp"
 
 using namespace labelpose;
 
@@ -90,6 +91,31 @@ TEST_CASE("detector finds a printed label on its box to sub-pixel accuracy", "[p
   refine_corners_subpix(img, q, 5);
   for (const auto& p : label) CHECK(nearest(q.corners_px, p) < 0.35);
   CHECK_FALSE(q.cut_corner);
+}
+
+// A rendered case from the benchmark (paper geometry, scene seed 1004, label 4 in the right
+// image): a label with a printed frame close to its outline and dense print, on its box. MSER gives
+// the box and pieces of the paper; halfway between the box's level and the paper's bright end the
+// narrow paper margin breaks up, so the label is looked for again at a lower threshold.
+TEST_CASE("detector finds a densely printed label inside its box", "[pipeline]") {
+  const auto scene =
+      testing::render_scene(testing::RigGeometry::paper(), testing::SceneOptions{}, 1004);
+  REQUIRE(scene.labels.size() > 4);
+  const auto& truth = scene.labels[4];
+  REQUIRE(truth.fully_visible);
+  LabelDetector det(DetectionOptions{});
+  const LabelDetections d = det.detect(scene.right);
+  double best = 1e300;
+  for (const auto& q : d.quads) {
+    double worst = 0;
+    for (const auto& c : truth.pose.corners_right_px) {
+      worst = std::max(worst, nearest(q.corners_px, cv::Point2f(static_cast<float>(c.x),
+                                                                static_cast<float>(c.y))));
+    }
+    best = std::min(best, worst);
+  }
+  // Detection-resolution corners of the label, not of its box (its corners are 10+ px away).
+  CHECK(best < 4.0);
 }
 
 TEST_CASE("detector drops a label touching the image border", "[pipeline]") {
