@@ -374,11 +374,15 @@ bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const Ref
       // turns each side through about sigma / length, which on a small label far away is more
       // than kMaxCornerCos allows.
       bool square = true;
+      // A cut-off corner is where the lines of two sides meet beyond what is seen of them: no
+      // observed point, and extrapolated, so its angle is allowed twice the noise.
+      const int cut = lq.quad.cut_corner ? lq.quad.cut_index : -1;
       for (int k = 0; k < 4; ++k) {
         const cv::Vec3d e1 = Xc[(k + 1) % 4] - Xc[k], e0 = Xc[(k + 3) % 4] - Xc[k];
         const double l1 = cv::norm(e1), l0 = cv::norm(e0);
         const double cos_k = std::abs(e1.dot(e0)) / (l1 * l0 + 1e-12);
-        const double noise_rad = o.reconstruction.plane_inlier_sigma * corner_sigma *
+        const double noise_rad = (k == cut ? 2.0 : 1.0) * o.reconstruction.plane_inlier_sigma *
+                                 corner_sigma *
                                  std::sqrt(1.0 / (l1 * l1 + 1e-12) + 1.0 / (l0 * l0 + 1e-12));
         const double allowed =
             std::max(kMaxCornerCos, std::sin(std::min(noise_rad, kMaxAngleNoise)));
