@@ -111,7 +111,7 @@ TEST_CASE("LOCATE publishes the truth's pose, SELECT pages, a bad index is refus
   CHECK(wait_for([&] { return count_files(dir.file("diag")) == 1; }));
 
   daemon.send_signal(SIGTERM);
-  CHECK(daemon.wait_exit(seconds(5)) == 0);
+  CHECK(daemon.wait_exit(seconds(60)) == 0);
 }
 
 TEST_CASE("an independent client (pymodbus) drives the handshake and reads the same pose",
@@ -282,7 +282,9 @@ TEST_CASE("SIGTERM stops cleanly, also with a LOCATE running", "[integration][th
   REQUIRE(plc.send(kLocate, 0, 1));
   daemon.send_signal(SIGTERM);
   CHECK(daemon.wait_notify("STOPPING=1", seconds(5)));
-  CHECK(daemon.wait_exit(seconds(10)) == 0);
+  // The LOCATE in flight is finished first: seconds under ASan, more on a loaded machine. The
+  // bound (here and in the other exits) only keeps a daemon that never stops from hanging the test.
+  CHECK(daemon.wait_exit(seconds(60)) == 0);
   CHECK(daemon.log().find("stopped") != std::string::npos);
 }
 

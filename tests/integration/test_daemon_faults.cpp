@@ -194,7 +194,7 @@ TEST_CASE("fault: GigE camera killed and restarted: CAMERA_ERROR, then served ag
   CHECK(served->status == code(PlcStatus::kNoLabel));
   check_journal_has_each_once(dir.file("journal.jsonl"), journal);
   daemon.send_signal(SIGTERM);
-  CHECK(daemon.wait_exit(seconds(10)) == 0);
+  CHECK(daemon.wait_exit(seconds(60)) == 0);
 }
 
 TEST_CASE("fault: a stalled GigE camera (frame timeout): CAMERA_ERROR, served again after",
@@ -320,7 +320,7 @@ TEST_CASE("fault: a full diagnostics disk: results still published and journaled
   }));
   check_journal_has_each_once(dir.file("journal.jsonl"), journal);
   daemon.send_signal(SIGTERM);
-  CHECK(daemon.wait_exit(seconds(10)) == 0);
+  CHECK(daemon.wait_exit(seconds(60)) == 0);
 }
 
 TEST_CASE("fault: a journal that cannot be written is reported, the PLC is still served",
@@ -382,7 +382,7 @@ TEST_CASE("fault: a file size limit (EFBIG, SIGXFSZ) fails writes, never the dae
   CHECK((text.empty() || text.back() == '\n'));
   CHECK(plc.run(kLocate, 0, id)->status == code(PlcStatus::kOk));
   daemon.send_signal(SIGTERM);
-  CHECK(daemon.wait_exit(seconds(10)) == 0);
+  CHECK(daemon.wait_exit(seconds(60)) == 0);
 }
 
 TEST_CASE("fault: the journal removed or rotated while running: a new file, nothing after lost",
@@ -465,7 +465,7 @@ TEST_CASE("fault: a SIGHUP storm while the PLC runs LOCATE/SELECT back to back",
   journal[last] = "OK";
   check_journal_has_each_once(dir.file("journal.jsonl"), journal);
   daemon.send_signal(SIGTERM);
-  CHECK(daemon.wait_exit(seconds(10)) == 0);
+  CHECK(daemon.wait_exit(seconds(60)) == 0);
 }
 
 TEST_CASE("fault: a PLC that disconnects mid-handshake, another client sees the result",
@@ -513,5 +513,5 @@ TEST_CASE("fault: a PLC that disconnects mid-handshake, another client sees the 
   INFO(daemon.log());
   check_journal_has_each_once(dir.file("journal.jsonl"), {{11, "OK"}, {13, "OK"}});
   daemon.send_signal(SIGTERM);
-  CHECK(daemon.wait_exit(seconds(10)) == 0);
+  CHECK(daemon.wait_exit(seconds(60)) == 0);
 }

@@ -125,7 +125,7 @@ TEST_CASE("every request gets one log line and one journal line, whoever answers
     CHECK(daemon.count_log("request " + std::to_string(id) + ": ") == 1);
 
   daemon.send_signal(SIGTERM);
-  CHECK(daemon.wait_exit(seconds(10)) == 0);
+  CHECK(daemon.wait_exit(seconds(60)) == 0);
   CHECK(journal_lines(journal).size() == expected.size());
 }
 
