@@ -2,6 +2,8 @@
 // check_storage_text / check_storage_file.
 #include "pipeline/storage_text_check.hpp"
 
+#include <algorithm>
+#include <cctype>
 #include <fstream>
 #include <iterator>
 
@@ -11,18 +13,54 @@ Status check_storage_text(std::string_view text) {
   if (const auto nul = text.find('\0'); nul != std::string_view::npos)
     return Status::Fail("contains a NUL byte at offset " + std::to_string(nul) +
                         " (not a text file)");
-  // OpenCV's YAML parser takes exponential time on deeply nested flow collections (214 bytes
-  // with ~140 '[' ran for minutes: fuzz_calibration); our files nest two levels at most.
-  int depth = 0;
-  for (const char c : text) {
-    depth += (c == '[' || c == '{') - (c == ']' || c == '}');
-    if (depth > 16) return Status::Fail("brackets nested deeper than 16 levels");
-  }
   const auto first = text.find_first_not_of(" \t\r\n");
   if (first != std::string_view::npos && text[first] == '<')
     return Status::Fail(
         "XML is not accepted: OpenCV 4.6's XML reader crashes on damaged files (tests/fuzz "
         "found several); write the file as YAML (labelpose calibrate does)");
+  // OpenCV's YAML parser takes exponential time on deeply nested flow collections (214 bytes
+  // with ~140 '[' ran for minutes: fuzz_calibration); our files nest two levels at most. It also
+  // loops for ever on some malformed lines (21 bytes: a "----x" line after the header, then two
+  // plain lines: fuzz_calibration). The files it reads for us are OpenCV's own YAML, so outside
+  // brackets every line must be blank, a comment, a directive, a document marker, a `- ` item or
+  // a `key:`; anything else is refused with its line number before OpenCV sees it.
+  int depth = 0;
+  int line_no = 0;
+  std::size_t pos = 0;
+  while (pos < text.size()) {
+    const std::size_t end = std::min(text.find('\n', pos), text.size());
+    const std::string_view line = text.substr(pos, end - pos);
+    pos = end + 1;
+    ++line_no;
+    if (depth == 0) {
+      const auto b = line.find_first_not_of(" \t\r");
+      const std::string_view t = b == std::string_view::npos ? "" : line.substr(b);
+      const auto rest_is_blank = [&](std::size_t from) {
+        const auto k = t.find_first_not_of(" \t\r", from);
+        return k == std::string_view::npos || t[k] == '#';
+      };
+      bool ok = t.empty() || t[0] == '#' || (t[0] == '%' && b == 0);
+      if (!ok && (t.substr(0, 3) == "---" || t.substr(0, 3) == "...")) ok = rest_is_blank(3);
+      if (!ok && t[0] == '-') ok = t.size() == 1 || t[1] == ' ' || t[1] == '\t';
+      if (!ok) {
+        std::size_t k = 0;
+        while (k < t.size() && (std::isalnum(static_cast<unsigned char>(t[k])) || t[k] == '_' ||
+                                t[k] == '-' || t[k] == '.')) {
+          ++k;
+        }
+        ok = k > 0 && k < t.size() && t[k] == ':' &&
+             (k + 1 == t.size() || t[k + 1] == ' ' || t[k + 1] == '\t' || t[k + 1] == '\r');
+      }
+      if (!ok) {
+        return Status::Fail("line " + std::to_string(line_no) +
+                            ": expected 'key: value', a '- ' item, '---' or a comment");
+      }
+    }
+    for (const char c : line) {
+      depth += (c == '[' || c == '{') - (c == ']' || c == '}');
+      if (depth > 16) return Status::Fail("brackets nested deeper than 16 levels");
+    }
+  }
   return Status::Ok();
 }
 

@@ -8,6 +8,7 @@
 
 #include "pipeline/rigid_transform.hpp"
 #include "pipeline/stereo_calibration.hpp"
+#include "pipeline/storage_text_check.hpp"
 
 namespace {
 
@@ -83,12 +84,25 @@ TEST_CASE("XML and NUL bytes are refused before OpenCV's parser sees them", "[pi
   std::filesystem::remove(path);
 }
 
+TEST_CASE("a line OpenCV's YAML reader would loop on is refused with its number", "[pipeline]") {
+  // fuzz_calibration's find, reduced: OpenCV 4.6 never returns from this (21 bytes).
+  const auto r = labelpose::parse_stereo_calibration("%YAML:1.0\n----x\nr---\nr", "c.yaml");
+  REQUIRE_FALSE(r.ok());
+  CHECK_THAT(r.error(), Catch::StartsWith("c.yaml: line 2: expected"));
+  // What OpenCV writes (document marker, matrices over several lines, comments) still passes.
+  CHECK(
+      labelpose::check_storage_text("%YAML:1.0\n---\n# rig 1\nM1: !!opencv-matrix\n   rows: 3\n"
+                                    "   cols: 3\n   dt: d\n   data: [ 1., 0., 0.,\n       0., 1., "
+                                    "0., 0., 0., 1. ]\nimage_width: 1280\n")
+          .ok());
+}
+
 TEST_CASE("every calibration input that once crashed the loaders is refused cleanly",
           "[pipeline]") {
   // The fuzz corpus keeps them; each must come back as an error, never as an exception.
-  for (const char* name :
-       {"regression-oversized-matrix", "regression-xml-attribute-at-end", "regression-length-error",
-        "regression-nested-brackets-hang", "regression-xml-control-bytes"}) {
+  for (const char* name : {"regression-oversized-matrix", "regression-xml-attribute-at-end",
+                           "regression-length-error", "regression-nested-brackets-hang",
+                           "regression-xml-control-bytes", "regression-dash-line-hang"}) {
     const auto path = std::string(LABELPOSE_SOURCE_DIR) + "/tests/fuzz/corpus/calibration/" + name;
     std::ifstream in(path, std::ios::binary);
     REQUIRE(in);
