@@ -22,8 +22,9 @@ Status check_storage_text(std::string_view text) {
   // with ~140 '[' ran for minutes: fuzz_calibration); our files nest two levels at most. It also
   // loops for ever on some malformed lines (21 bytes: a "----x" line after the header, then two
   // plain lines: fuzz_calibration). The files it reads for us are OpenCV's own YAML, so outside
-  // brackets every line must be blank, a comment, a directive, a document marker, a `- ` item or
-  // a `key:`; anything else is refused with its line number before OpenCV sees it.
+  // brackets every line must be blank, a comment, the %YAML directive, a document marker, a `- `
+  // item or a `key:` (an identifier); anything else is refused with its line number before
+  // OpenCV sees it.
   int depth = 0;
   int line_no = 0;
   std::size_t pos = 0;
@@ -39,17 +40,26 @@ Status check_storage_text(std::string_view text) {
         const auto k = t.find_first_not_of(" \t\r", from);
         return k == std::string_view::npos || t[k] == '#';
       };
-      bool ok = t.empty() || t[0] == '#' || (t[0] == '%' && b == 0);
-      if (!ok && (t.substr(0, 3) == "---" || t.substr(0, 3) == "...")) ok = rest_is_blank(3);
-      if (!ok && t[0] == '-') ok = t.size() == 1 || t[1] == ' ' || t[1] == '\t';
-      if (!ok) {
-        std::size_t k = 0;
-        while (k < t.size() && (std::isalnum(static_cast<unsigned char>(t[k])) || t[k] == '_' ||
-                                t[k] == '-' || t[k] == '.')) {
-          ++k;
-        }
-        ok = k > 0 && k < t.size() && t[k] == ':' &&
+      const bool marker = t.substr(0, 3) == "---" || t.substr(0, 3) == "...";
+      bool ok = t.empty() || t[0] == '#' || (marker && rest_is_blank(3));
+      if (!ok && t[0] == '%' && b == 0) {
+        // Only the version directive OpenCV writes: %YAML:1.0 (or %YAML 1.0).
+        ok = t.size() >= 9 && t.substr(0, 5) == "%YAML" && (t[5] == ':' || t[5] == ' ') &&
+             std::isdigit(static_cast<unsigned char>(t[6])) && t[7] == '.' &&
+             std::isdigit(static_cast<unsigned char>(t[8])) && rest_is_blank(9);
+      }
+      if (!ok && t[0] == '-' && !marker) ok = t.size() == 1 || t[1] == ' ' || t[1] == '\t';
+      if (!ok && (std::isalpha(static_cast<unsigned char>(t[0])) || t[0] == '_')) {
+        std::size_t k = 1;
+        while (k < t.size() && (std::isalnum(static_cast<unsigned char>(t[k])) || t[k] == '_')) ++k;
+        ok = k < t.size() && t[k] == ':' &&
              (k + 1 == t.size() || t[k + 1] == ' ' || t[k + 1] == '\t' || t[k + 1] == '\r');
+      }
+      // A second find of the same loop: "---" or "..." anywhere else in a line (".---" after a
+      // key line, 20 bytes). The markers are only ever whole lines.
+      if (ok && !marker &&
+          (t.find("---") != std::string_view::npos || t.find("...") != std::string_view::npos)) {
+        ok = false;
       }
       if (!ok) {
         return Status::Fail("line " + std::to_string(line_no) +

@@ -89,6 +89,10 @@ TEST_CASE("a line OpenCV's YAML reader would loop on is refused with its number"
   const auto r = labelpose::parse_stereo_calibration("%YAML:1.0\n----x\nr---\nr", "c.yaml");
   REQUIRE_FALSE(r.ok());
   CHECK_THAT(r.error(), Catch::StartsWith("c.yaml: line 2: expected"));
+  // A second one (20 bytes): "---" inside a line after a key line.
+  const auto r2 = labelpose::parse_stereo_calibration("%YAML:1.0\nt: d\n.---\n ", "c.yaml");
+  REQUIRE_FALSE(r2.ok());
+  CHECK_THAT(r2.error(), Catch::StartsWith("c.yaml: line 3: expected"));
   // What OpenCV writes (document marker, matrices over several lines, comments) still passes.
   CHECK(
       labelpose::check_storage_text("%YAML:1.0\n---\n# rig 1\nM1: !!opencv-matrix\n   rows: 3\n"
