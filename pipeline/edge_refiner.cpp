@@ -33,9 +33,6 @@ constexpr double kCentroidPx = 1.25;
 constexpr double kSupportPx = 0.5;
 // An outline peak must reach this fraction of the strongest rising edge in its profile's band.
 constexpr double kOutlinePeakFraction = 0.35;
-// A first-pass side with fewer of its profiles on the fitted line than this is fitted again to
-// each profile's strongest rising edge (the pipeline calls a side under this share weak).
-constexpr double kRefitSupport = 0.85;
 
 // Bilinear sample of an 8-bit image; false outside the area where all four neighbours exist.
 bool sample_bilinear(const cv::Mat& gray, double x, double y, double& value) {
@@ -179,18 +176,15 @@ EdgeFit fit_edge(const cv::Mat& gray, const CameraModel& cam, const cv::Point2d&
     // Derivative sample k sits at profile offset (k + 1 - half_steps) steps.
     const int k_lo = half_steps - 1 - search_steps, k_hi = half_steps - 1 + search_steps;
     double gmax = 0;
-    for (int k = k_lo; k <= k_hi; ++k) gmax = std::max(gmax, polarity * g[k]);
-    const double thr = std::max(opt.min_gradient, kOutlinePeakFraction * gmax);
-    int kbest = -1;
-    if (strongest) {
-      double best_g = opt.min_gradient;
-      for (int k = k_lo; k <= k_hi; ++k) {
-        if (polarity * g[k] > best_g) {
-          best_g = polarity * g[k];
-          kbest = k;
-        }
+    int kmax = -1;  // the strongest rising edge in the band
+    for (int k = k_lo; k <= k_hi; ++k) {
+      if (polarity * g[k] > gmax) {
+        gmax = polarity * g[k];
+        kmax = k;
       }
     }
+    const double thr = std::max(opt.min_gradient, kOutlinePeakFraction * gmax);
+    int kbest = strongest && gmax > opt.min_gradient ? kmax : -1;
     // From the outside in: k ascending when the inside lies along +nrm.
     for (int i = 0; i <= k_hi - k_lo && !strongest; ++i) {
       const int k = inward > 0 ? k_lo + i : k_hi - i;
@@ -357,7 +351,7 @@ QuadRefinement refine_quad_edges(const cv::Mat& gray, const std::array<cv::Point
       // the two and the side comes out tilted and weak. Each profile's strongest rising edge is
       // the label's there; the fit with more of the side on its line is kept.
       if (half == half_widths[0] &&
-          (!fits[i].ok || fits[i].on_line < kRefitSupport * fits[i].profiles)) {
+          (!fits[i].ok || fits[i].on_line < kWeakSideSupport * fits[i].profiles)) {
         const EdgeFit strong =
             fit_edge(gray, cam, ideal[i], ideal[(i + 1) % 4], centre, half, options, true);
         if (strong.ok && (!fits[i].ok || strong.on_line > fits[i].on_line)) fits[i] = strong;

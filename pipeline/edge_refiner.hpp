@@ -11,6 +11,11 @@
 
 namespace labelpose {
 
+/// A side whose edge_support is under this share is weak: occluded, out of the image, or fitted to
+/// the wrong edge. The refiner tries a second fit for such a side; the pipeline drops outlines
+/// that stay weak.
+inline constexpr double kWeakSideSupport = 0.85;
+
 struct EdgeRefinerOptions {
   /// Half-width of the search band across each approximate edge (px, full resolution).
   double search_px = 3.0;

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <initializer_list>
 #include <numeric>
 #include <opencv2/imgproc.hpp>
 
@@ -199,11 +200,11 @@ bool point_in_quad(const std::array<cv::Point2d, 4>& c, const cv::Point2d& p) {
 // the paper (brighter than cardboard) is separated by a threshold at full resolution; when
 // it forms a clearly smaller quad whose paper level stands out from the rest, that is the label.
 // `paper_over_band` (when given) receives the paper level minus the level of the band just inside
-// the outline: near 0 for a label, the label's contrast for a box. `level` places the threshold
-// between the box's level (0) and the paper's (1).
+// the outline: near 0 for a label, the label's contrast for a box. Each of `levels` in turn places
+// the threshold between the box's level (0) and the paper's (1) until one finds the label.
 bool find_inner_label(const cv::Mat& gray, const LabelQuad& outer, const DetectionOptions& o,
                       int close_px, LabelQuad& inner, double* paper_over_band = nullptr,
-                      double level = 0.5) {
+                      std::initializer_list<double> levels = {0.5}) {
   if (paper_over_band != nullptr) *paper_over_band = 0;
   std::array<cv::Point, 4> pts{};
   for (int i = 0; i < 4; ++i) {
@@ -254,49 +255,55 @@ bool find_inner_label(const cv::Mat& gray, const LabelQuad& outer, const Detecti
   // much of it; a box's band is cardboard all round.
   if (paper_over_band != nullptr) *paper_over_band = paper - quantile(ring_hist, n_ring, 0.75);
   if (paper - box_level < 0.5 * o.min_contrast) return false;
-  const int thr = static_cast<int>(box_level + level * (paper - box_level));
-  cv::Mat bright;
-  cv::threshold(roi, bright, thr, 255, cv::THRESH_BINARY);
-  bright &= mask;
   const cv::Mat k =
       cv::getStructuringElement(cv::MORPH_RECT, cv::Size(2 * close_px + 1, 2 * close_px + 1));
-  cv::morphologyEx(bright, bright, cv::MORPH_CLOSE, k);
-  std::vector<std::vector<cv::Point>> contours;
-  cv::findContours(bright, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_SIMPLE, box.tl());
-  size_t best = 0;
-  double best_area = 0;
-  for (size_t i = 0; i < contours.size(); ++i) {
-    const double a = cv::contourArea(contours[i]);
-    if (a > best_area) {
-      best_area = a;
-      best = i;
+  auto at_level = [&](double level) {
+    const int thr = static_cast<int>(box_level + level * (paper - box_level));
+    cv::Mat bright;
+    cv::threshold(roi, bright, thr, 255, cv::THRESH_BINARY);
+    bright &= mask;
+    cv::morphologyEx(bright, bright, cv::MORPH_CLOSE, k);
+    std::vector<std::vector<cv::Point>> contours;
+    cv::findContours(bright, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_SIMPLE, box.tl());
+    size_t best = 0;
+    double best_area = 0;
+    for (size_t i = 0; i < contours.size(); ++i) {
+      const double a = cv::contourArea(contours[i]);
+      if (a > best_area) {
+        best_area = a;
+        best = i;
+      }
     }
+    if (best_area < o.mser_min_area || best_area > 0.8 * outer.area_px) return false;
+    std::vector<cv::Point> hull, poly;
+    cv::convexHull(contours[best], hull);
+    const double hull_area = cv::contourArea(hull);
+    if (hull_area <= 0 || best_area / hull_area < o.min_solidity) return false;
+    cv::approxPolyDP(hull, poly, std::max(1.0, o.rdp_epsilon * cv::arcLength(hull, true)), true);
+    if (poly.size() < 4 || poly.size() > 5 || !cv::isContourConvex(poly)) return false;
+    LabelQuad q;
+    if (!quad_from_polygon(poly, o, q)) return false;
+    normalise_order(q);
+    q.area_px = polygon_area(q.corners_px);
+    if (q.area_px > 0.8 * outer.area_px) return false;
+    for (int i = 0; i < 4; ++i) {
+      if (side(q.corners_px[i], q.corners_px[(i + 1) % 4]) < o.min_side_px) return false;
+    }
+    cv::Mat scratch;
+    const double in_level = paper_level(gray, q.corners_px, nullptr, 0.8, scratch);
+    const double around = paper_level(gray, outer.corners_px, &q.corners_px, 0.8, scratch);
+    if (in_level < around + 0.5 * o.min_contrast) return false;
+    q.centroid_px = cv::Point2d(0, 0);
+    for (const auto& p : q.corners_px) q.centroid_px += 0.25 * p;
+    q.mean_grey = in_level;
+    q.contrast = in_level - around;
+    inner = q;
+    return true;
+  };
+  for (const double level : levels) {
+    if (at_level(level)) return true;
   }
-  if (best_area < o.mser_min_area || best_area > 0.8 * outer.area_px) return false;
-  std::vector<cv::Point> hull, poly;
-  cv::convexHull(contours[best], hull);
-  const double hull_area = cv::contourArea(hull);
-  if (hull_area <= 0 || best_area / hull_area < o.min_solidity) return false;
-  cv::approxPolyDP(hull, poly, std::max(1.0, o.rdp_epsilon * cv::arcLength(hull, true)), true);
-  if (poly.size() < 4 || poly.size() > 5 || !cv::isContourConvex(poly)) return false;
-  LabelQuad q;
-  if (!quad_from_polygon(poly, o, q)) return false;
-  normalise_order(q);
-  q.area_px = polygon_area(q.corners_px);
-  if (q.area_px > 0.8 * outer.area_px) return false;
-  for (int i = 0; i < 4; ++i) {
-    if (side(q.corners_px[i], q.corners_px[(i + 1) % 4]) < o.min_side_px) return false;
-  }
-  cv::Mat scratch;
-  const double in_level = paper_level(gray, q.corners_px, nullptr, 0.8, scratch);
-  const double around = paper_level(gray, outer.corners_px, &q.corners_px, 0.8, scratch);
-  if (in_level < around + 0.5 * o.min_contrast) return false;
-  q.centroid_px = cv::Point2d(0, 0);
-  for (const auto& p : q.corners_px) q.centroid_px += 0.25 * p;
-  q.mean_grey = in_level;
-  q.contrast = in_level - around;
-  inner = q;
-  return true;
+  return false;
 }
 
 }  // namespace
@@ -484,9 +491,8 @@ LabelDetections LabelDetector::detect(const cv::Mat& gray) {
     LabelQuad paper;
     // A densely printed label's bright end is more print-greyed paper than paper, and halfway
     // up to it the narrow paper margin breaks up along the outline: a lower threshold then.
-    if (!find_inner_label(gray, to_full(cands[i]), options_, close_full, paper) &&
-        !find_inner_label(gray, to_full(cands[i]), options_, close_full, paper, nullptr,
-                          kDensePrintLevel)) {
+    if (!find_inner_label(gray, to_full(cands[i]), options_, close_full, paper, nullptr,
+                          {0.5, kDensePrintLevel})) {
       continue;
     }
     // Brighter quads inside the paper outline are pieces of it (or the label itself): the paper

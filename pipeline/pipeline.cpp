@@ -31,8 +31,9 @@ constexpr double kFeatureSigmaPx = 0.3;
 // Assumed disparity noise of a refined label corner.
 constexpr double kCornerSigmaPx = 0.15;
 // A label outline (found by the detector, or re-found in the other image) must be an edge along
-// this share of every side (an occluded or out-of-image stretch of a side is not).
-constexpr double kMinSideSupport = 0.85;
+// this share of every side (an occluded or out-of-image stretch of a side is not): the share under
+// which the edge refiner calls a side weak.
+constexpr double kMinSideSupport = kWeakSideSupport;
 // A plane keeps each consistent stereo corner within this many depth sigmas (+0.5 mm).
 constexpr double kCornerAgreementSigmas = 6.0;
 // Corners of a real label meet at right angles: |cos| of the worst 3D corner angle, at most.

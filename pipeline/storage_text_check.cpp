@@ -48,7 +48,7 @@ Status check_storage_text(std::string_view text) {
              std::isdigit(static_cast<unsigned char>(t[6])) && t[7] == '.' &&
              std::isdigit(static_cast<unsigned char>(t[8])) && rest_is_blank(9);
       }
-      if (!ok && t[0] == '-' && !marker) ok = t.size() == 1 || t[1] == ' ' || t[1] == '\t';
+      if (!ok && t[0] == '-') ok = t.size() == 1 || t[1] == ' ' || t[1] == '\t';
       if (!ok && (std::isalpha(static_cast<unsigned char>(t[0])) || t[0] == '_')) {
         std::size_t k = 1;
         while (k < t.size() && (std::isalnum(static_cast<unsigned char>(t[k])) || t[k] == '_')) ++k;
