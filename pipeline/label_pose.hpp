@@ -49,6 +49,9 @@ struct PipelineResult {
   StageTimings timing;
   int left_candidates = 0;  ///< labels detected in the left image before pairing
   int right_candidates = 0;
+  /// Labels whose outline the detector found in one image only: found in the other along the
+  /// epipolar line and reconstructed (included in `labels`).
+  int recovered_labels = 0;
 };
 
 }  // namespace labelpose

@@ -67,6 +67,88 @@ constexpr double kTransferredBandPx = 1.5;
 // lines up along nearly all of its length; an occluder over a tenth of the side does not.
 constexpr double kRefoundSideSupport = 0.9;
 
+// A label found in one image only: where the other image shows it is searched for along the
+// epipolar line of its centroid by normalised cross-correlation with its own patch, over the depths
+// of the labels already found in the frame (kRecoverDepthMargin either side). The detector misses
+// a label in one view when its outline touches a neighbour there or its region breaks up at that
+// view's noise; the other view already says what it looks like and the epipolar line where it is.
+constexpr double kRecoverMinNcc = 0.6;
+constexpr double kRecoverDepthMargin = 0.25;
+// Without a label found in the frame, the depths searched (mm).
+constexpr double kRecoverMinDepthMm = 250, kRecoverMaxDepthMm = 5000;
+// A recovered outline's area may differ from the one it was found from by this factor at most.
+constexpr double kRecoverAreaRatio = 1.6;
+// Edge support every side of a recovered outline must reach (as a weak side found again from the
+// other image must, kRefoundSideSupport): the detector missed it in this image, and an occluder
+// over a side is one reason it may have.
+constexpr double kRecoverSideSupport = kRefoundSideSupport;
+
+// The pixel offset, in the other image, at which the patch of `quad` (image `from`) correlates
+// best with `to` along the epipolar line of its centroid, for depths in [z_lo, z_hi] (mm, in the
+// `from` camera's frame). False when no position reaches kRecoverMinNcc.
+bool search_epipolar(const cv::Mat& from, const cv::Mat& to, const LabelQuad& quad,
+                     const cv::Point2d& centroid_normalised, const StereoCalibration& c,
+                     bool left_to_right, double z_lo, double z_hi, cv::Point2d& offset) {
+  const cv::Rect image(0, 0, from.cols, from.rows);
+  const cv::Rect patch =
+      cv::boundingRect(std::vector<cv::Point2f>(quad.corners_px.begin(), quad.corners_px.end())) &
+      image;
+  if (patch.width < 8 || patch.height < 8) return false;
+  // Projections of the centroid's ray at inverse depths one pixel of disparity or less apart.
+  const cv::Vec3d ray(centroid_normalised.x, centroid_normalised.y, 1.0);
+  const cv::Matx33d R = left_to_right ? c.R : c.R.t();
+  const cv::Vec3d T = left_to_right ? c.T : cv::Vec3d(-(c.R.t() * c.T));
+  const cv::Matx33d& M = left_to_right ? c.M2 : c.M1;
+  const cv::Mat& D = left_to_right ? c.D2 : c.D1;
+  const double span_px = M(0, 0) * cv::norm(T) * (1.0 / z_lo - 1.0 / z_hi);
+  const int n = std::clamp(static_cast<int>(std::ceil(span_px)) + 1, 2, 4000);
+  std::vector<cv::Point3d> pts;
+  for (int i = 0; i < n; ++i) {
+    const double inv_z = 1.0 / z_hi + (1.0 / z_lo - 1.0 / z_hi) * i / (n - 1);
+    const cv::Vec3d X = R * (ray / inv_z) + T;
+    if (X[2] > 1) pts.emplace_back(X[0], X[1], X[2]);
+  }
+  if (pts.size() < 2) return false;
+  std::vector<cv::Point2d> proj;
+  cv::projectPoints(pts, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), M, D, proj);
+  // Top-left corners of the patch at each position; the search area covers them all, +-1 px.
+  const cv::Point2d tl_from_centroid = cv::Point2d(patch.tl()) - quad.centroid_px;
+  cv::Rect2d area;
+  bool first = true;
+  for (const auto& q : proj) {
+    const cv::Rect2d r(q + tl_from_centroid, cv::Size2d(patch.size()));
+    area = first ? r : (area | r);
+    first = false;
+  }
+  const cv::Rect search = cv::Rect(cv::Point(static_cast<int>(std::floor(area.x)) - 1,
+                                             static_cast<int>(std::floor(area.y)) - 1),
+                                   cv::Point(static_cast<int>(std::ceil(area.br().x)) + 2,
+                                             static_cast<int>(std::ceil(area.br().y)) + 2)) &
+                          cv::Rect(0, 0, to.cols, to.rows);
+  if (search.width < patch.width || search.height < patch.height) return false;
+  cv::Mat ncc;
+  cv::matchTemplate(to(search), from(patch), ncc, cv::TM_CCOEFF_NORMED);
+  double best = -1;
+  cv::Point best_at;
+  for (const auto& q : proj) {
+    const cv::Point2d tl = q + tl_from_centroid - cv::Point2d(search.tl());
+    const int x0 = static_cast<int>(std::lround(tl.x)), y0 = static_cast<int>(std::lround(tl.y));
+    for (int dy = -1; dy <= 1; ++dy)
+      for (int dx = -1; dx <= 1; ++dx) {
+        const int x = x0 + dx, y = y0 + dy;
+        if (x < 0 || y < 0 || x >= ncc.cols || y >= ncc.rows) continue;
+        const float v = ncc.at<float>(y, x);
+        if (v > best) {
+          best = v;
+          best_at = {x, y};
+        }
+      }
+  }
+  if (!(best >= kRecoverMinNcc)) return false;
+  offset = cv::Point2d(best_at + search.tl() - patch.tl());
+  return true;
+}
+
 template <typename F>
 void parallel(int n, int threads, F&& f) {
   if (threads > 1 && n > 1) {
@@ -147,6 +229,11 @@ struct Pipeline::Impl {
 
   PipelineResult run(const cv::Mat& left_in, const cv::Mat& right_in);
   std::vector<RefinedQuad> refine(const cv::Mat& gray, const LabelDetections& det, bool left);
+  // The outline of a label found in image `from` only, looked for in image `to` (right when
+  // `into_right`); false when no whole outline is there.
+  bool recover(const cv::Mat& from, const cv::Mat& to, const RefinedQuad& q, bool into_right,
+               double z_lo, double z_hi, const std::vector<RefinedQuad>& found_in_to,
+               RefinedQuad& out) const;
   bool reconstruct(const cv::Mat& lg, const cv::Mat& rg, const RefinedQuad& lq_in,
                    const RefinedQuad& rq, const LabelPair& pair, LabelPose& pose,
                    double& refine_ms) const;
@@ -193,6 +280,47 @@ std::vector<RefinedQuad> Pipeline::Impl::refine(const cv::Mat& gray, const Label
            quad_inside(r.quad.corners_px, gray.size(), options.detection.border_margin_px);
   });
   return out;
+}
+
+bool Pipeline::Impl::recover(const cv::Mat& from, const cv::Mat& to, const RefinedQuad& q,
+                             bool into_right, double z_lo, double z_hi,
+                             const std::vector<RefinedQuad>& found_in_to, RefinedQuad& out) const {
+  std::vector<cv::Point2d> c_raw{q.quad.centroid_px}, c_norm;
+  cv::undistortPoints(c_raw, c_norm, into_right ? calib.M1 : calib.M2,
+                      into_right ? calib.D1 : calib.D2);
+  cv::Point2d offset;
+  if (!search_epipolar(from, to, q.quad, c_norm[0], calib, into_right, z_lo, z_hi, offset))
+    return false;
+  // Where the detector did find an outline in `to`, it was no detection miss: the pair failed
+  // matching for other reasons.
+  const cv::Point2d at = q.quad.centroid_px + offset;
+  for (const auto& o : found_in_to) {
+    if (cv::norm(o.quad.centroid_px - at) < 0.25 * std::sqrt(std::max(q.quad.area_px, 1.0)))
+      return false;
+  }
+  std::array<cv::Point2d, 4> guess{};
+  for (int k = 0; k < 4; ++k) guess[k] = q.quad.corners_px[k] + offset;
+  const QuadRefinement r = refine_quad_edges(to, guess, into_right ? calib.M2 : calib.M1,
+                                             into_right ? calib.D2 : calib.D1, edge_options);
+  if (!r.ok || !quad_inside(r.corners_px, to.size(), options.detection.border_margin_px))
+    return false;
+  const int cut = q.quad.cut_index;
+  for (int k = 0; k < 4; ++k) {
+    const bool shortened = cut >= 0 && (k == cut || (k + 1) % 4 == cut);
+    if (!shortened && r.edge_support[k] < kRecoverSideSupport) return false;
+  }
+  out = RefinedQuad{};
+  out.quad = q.quad;
+  out.quad.corners_px = r.corners_px;
+  out.normalised = r.corners_normalised;
+  out.quad.centroid_px = cv::Point2d(0, 0);
+  for (const auto& p : out.quad.corners_px) out.quad.centroid_px += 0.25 * p;
+  std::vector<cv::Point2f> poly(out.quad.corners_px.begin(), out.quad.corners_px.end());
+  out.quad.area_px = cv::contourArea(poly);
+  const double ratio = out.quad.area_px / std::max(1.0, q.quad.area_px);
+  if (!(ratio <= kRecoverAreaRatio && ratio >= 1.0 / kRecoverAreaRatio)) return false;
+  out.ok = true;
+  return true;
 }
 
 bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const RefinedQuad& lq_in,
@@ -585,6 +713,87 @@ PipelineResult Pipeline::Impl::run(const cv::Mat& left_in, const cv::Mat& right_
   for (int i = 0; i < np; ++i) {
     photo_ms += refine_ms[i];
     if (ok[i]) res.labels.push_back(poses[i]);
+  }
+  // Labels found in one image only, looked for in the other along their epipolar lines; what is
+  // found there is matched and reconstructed like any pair.
+  if (fast && options.refine.edges) {
+    std::vector<char> lpaired(lq.size(), 0), rpaired(rq.size(), 0);
+    for (const auto& p : sm.pairs) lpaired[p.left] = rpaired[p.right] = 1;
+    double z_lo = kRecoverMinDepthMm, z_hi = kRecoverMaxDepthMm;
+    if (!res.labels.empty()) {
+      z_lo = 1e300;
+      z_hi = 0;
+      for (const auto& l : res.labels) {
+        z_lo = std::min(z_lo, l.centroid_mm[2]);
+        z_hi = std::max(z_hi, l.centroid_mm[2]);
+      }
+      z_lo *= 1 - kRecoverDepthMargin;
+      z_hi *= 1 + kRecoverDepthMargin;
+    }
+    struct Job {
+      bool into_right;
+      int index;
+    };
+    std::vector<Job> jobs;
+    for (size_t i = 0; i < lq.size(); ++i)
+      if (!lpaired[i]) jobs.push_back({true, static_cast<int>(i)});
+    for (size_t j = 0; j < rq.size(); ++j)
+      if (!rpaired[j]) jobs.push_back({false, static_cast<int>(j)});
+    std::vector<RefinedQuad> found(jobs.size());
+    std::vector<char> found_ok(jobs.size(), 0);
+    parallel(static_cast<int>(jobs.size()), options.threads, [&](int k) {
+      const Job& job = jobs[k];
+      const RefinedQuad& q = job.into_right ? lq[job.index] : rq[job.index];
+      // Only a whole, four-cornered outline: a cut corner seen in one image only may as well
+      // be an occluder's, which the second image is needed to tell.
+      if (q.quad.cut_corner || std::count(q.weak_side.begin(), q.weak_side.end(), true) > 0) return;
+      RefinedQuad r;
+      if (!recover(job.into_right ? lg : rg, job.into_right ? rg : lg, q, job.into_right, z_lo,
+                   z_hi, job.into_right ? rq : lq, r))
+        return;
+      found[k] = std::move(r);
+      found_ok[k] = 1;
+    });
+    // Each recovered outline with the outline it came from: features, matching, reconstruction.
+    std::vector<RefinedQuad> nl, nr;
+    for (size_t k = 0; k < jobs.size(); ++k) {
+      if (!found_ok[k]) continue;
+      const Job& job = jobs[k];
+      nl.push_back(job.into_right ? lq[job.index] : found[k]);
+      nr.push_back(job.into_right ? found[k] : rq[job.index]);
+    }
+    if (!nl.empty()) {
+      std::vector<LabelQuad> nlq, nrq;
+      for (const auto& q : nl) nlq.push_back(q.quad);
+      for (const auto& q : nr) nrq.push_back(q.quad);
+      const int n = static_cast<int>(nl.size());
+      std::vector<LabelFeatures> nlf(n), nrf(n);
+      parallel(2 * n, options.threads, [&](int i) {
+        if (i < n) {
+          nlf[i] = extract_label_features(lg, nlq[i], options.matching);
+          undistort_features(nlf[i], calib.M1, calib.D1);
+        } else {
+          nrf[i - n] = extract_label_features(rg, nrq[i - n], options.matching);
+          undistort_features(nrf[i - n], calib.M2, calib.D2);
+        }
+      });
+      const StereoMatches nsm =
+          match_labels(nlq, nlf, nrq, nrf, calib, options.matching, false, options.threads);
+      const int nnp = static_cast<int>(nsm.pairs.size());
+      std::vector<LabelPose> nposes(nnp);
+      std::vector<char> nok(nnp, 0);
+      std::vector<double> nms(nnp, 0.0);
+      parallel(nnp, options.threads, [&](int i) {
+        const LabelPair& p = nsm.pairs[i];
+        if (p.left != p.right) return;  // only the outline with the one it was found from
+        nok[i] = reconstruct(lg, rg, nl[p.left], nr[p.right], p, nposes[i], nms[i]) ? 1 : 0;
+      });
+      for (int i = 0; i < nnp; ++i) {
+        photo_ms += nms[i];
+        if (nok[i]) res.labels.push_back(nposes[i]);
+      }
+      res.recovered_labels = static_cast<int>(std::count(nok.begin(), nok.end(), 1));
+    }
   }
   res.timing.reconstruct_ms = ms_since(t);
   // Photometric work ran inside reconstruction (in parallel); report it under refine as the

@@ -2,7 +2,9 @@
 // The whole pipeline on rendered scenes with explicit labels: poses against the renderer's truth.
 #include <catch2/catch.hpp>
 #include <cmath>
+#include <opencv2/imgproc.hpp>
 
+#include "pipeline/label_detector.hpp"
 #include "pipeline/pipeline.hpp"
 #include "tests/support/scene_renderer.hpp"
 
@@ -80,4 +82,38 @@ TEST_CASE("pipeline: paper method runs on the same scene", "[pipeline][end_to_en
   REQUIRE(r.ok);
   REQUIRE(r.labels.size() == 1);
   CHECK(cv::norm(r.labels[0].centroid_mm - scene.labels[0].pose.centroid_mm) < 10.0);
+}
+
+TEST_CASE("pipeline: a label the right image's detector misses is found along its epipolar line",
+          "[pipeline][end_to_end]") {
+  const RigGeometry rig = RigGeometry::close();
+  SceneOptions so;
+  so.allow_border_labels = false;
+  Scene scene = render_scene(rig, so, {{{-150, -60, 820}, {0.1, 0.05, -1}, 20, 120, 80}}, 7);
+  REQUIRE(scene.labels.size() == 1);
+  const TruthLabel& truth = scene.labels[0];
+  // In the right image a bright bar leaves one corner for a bright square: the label's region
+  // now always includes them and is no quad, so the detector does not find it there.
+  const cv::Point2d c0 = truth.pose.corners_right_px[0];
+  cv::Point2d centre(0, 0);
+  for (const auto& p : truth.pose.corners_right_px) centre += 0.25 * p;
+  const cv::Point2d out = c0 + 60.0 * (c0 - centre) / cv::norm(c0 - centre);
+  cv::line(scene.right, c0 + 2.0 * (c0 - centre) / cv::norm(c0 - centre), out, 255, 3);
+  cv::rectangle(scene.right, cv::Rect(cv::Point(out) - cv::Point(15, 15), cv::Size(30, 30)), 255,
+                cv::FILLED);
+  LabelDetector detector(DetectionOptions{});
+  const LabelDetections rd = detector.detect(scene.right);
+  for (const auto& q : rd.quads) {
+    INFO("right quad at " << q.centroid_px);
+    REQUIRE(cv::norm(q.centroid_px - centre) > 10);
+  }
+  auto pipeline = Pipeline::create(scene.calib, PipelineOptions{});
+  REQUIRE(pipeline.ok());
+  const PipelineResult r = pipeline->run(scene.left, scene.right);
+  REQUIRE(r.ok);
+  REQUIRE(r.labels.size() == 1);
+  CHECK(r.recovered_labels == 1);
+  CHECK(cv::norm(r.labels[0].centroid_mm - truth.pose.centroid_mm) < 1.0);
+  CHECK(angle_deg(r.labels[0].z_axis, truth.pose.z_axis) < 1.5);
+  CHECK(r.labels[0].long_side_mm == Approx(truth.pose.long_side_mm).margin(1.5));
 }
