@@ -128,6 +128,7 @@ const FieldTable<ReconstructionOptions>& Mapping<ReconstructionOptions>::fields(
       field("min_plane_points", &R::min_plane_points, at_least(3)),
       field("corner_weight", &R::corner_weight, closed(0, 1e6)),
       field("max_corner_transfer_px", &R::max_corner_transfer_px, greater_than(0)),
+      field("min_print_spread", &R::min_print_spread, closed_open(0, 1)),
   };
   return t;
 }

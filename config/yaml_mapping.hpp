@@ -68,6 +68,7 @@ struct Range {
 inline Range closed(double lo, double hi) { return {lo, hi, false, false}; }
 inline Range open_closed(double lo, double hi) { return {lo, hi, true, false}; }
 inline Range open(double lo, double hi) { return {lo, hi, true, true}; }
+inline Range closed_open(double lo, double hi) { return {lo, hi, false, true}; }
 inline Range at_least(double lo) { return {lo, std::nullopt, false, false}; }
 inline Range greater_than(double lo) { return {lo, std::nullopt, true, false}; }
 

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
 #include <initializer_list>
 #include <numeric>
 #include <opencv2/imgproc.hpp>
@@ -553,6 +554,41 @@ void refine_corners_subpix(const cv::Mat& gray, LabelQuad& quad, double window_p
     // cornerSubPix may wander off a weak corner; keep the pixel estimate then.
     if (side(p, quad.corners_px[idx[k]]) < w) quad.corners_px[idx[k]] = p;
   }
+}
+
+double print_spread(const cv::Mat& gray, const std::array<cv::Point2d, 4>& corners_px) {
+  if (gray.empty() || gray.type() != CV_8UC1) return 0;
+  cv::Point2d c(0, 0);
+  for (const auto& p : corners_px) c += 0.25 * p;
+  std::vector<cv::Point> poly;
+  for (const auto& p : corners_px) poly.emplace_back(c + 0.8 * (p - c));
+  const cv::Rect box = cv::boundingRect(poly) & cv::Rect(0, 0, gray.cols, gray.rows);
+  if (box.width < 4 || box.height < 4) return 0;
+  cv::Mat mask = cv::Mat::zeros(box.size(), CV_8U);
+  for (auto& p : poly) p -= box.tl();
+  cv::fillConvexPoly(mask, poly, 255);
+  std::array<int, 256> hist{};
+  int n = 0;
+  for (int y = 0; y < box.height; ++y) {
+    const std::uint8_t* g = gray.ptr<std::uint8_t>(box.y + y) + box.x;
+    const std::uint8_t* m = mask.ptr<std::uint8_t>(y);
+    for (int x = 0; x < box.width; ++x) {
+      if (!m[x]) continue;
+      ++hist[g[x]];
+      ++n;
+    }
+  }
+  if (n < 16) return 0;
+  auto percentile = [&](double f) {
+    int acc = 0;
+    for (int v = 0; v < 256; ++v) {
+      acc += hist[v];
+      if (acc >= f * n) return v;
+    }
+    return 255;
+  };
+  const int hi = percentile(0.98), lo = percentile(0.02);
+  return hi > 0 ? static_cast<double>(hi - lo) / hi : 0;
 }
 
 }  // namespace labelpose

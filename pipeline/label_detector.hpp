@@ -59,6 +59,12 @@ void refine_corners_subpix(const cv::Mat& gray, LabelQuad& quad, double window_p
 bool intersect_lines(const cv::Point2d& a0, const cv::Point2d& a1, const cv::Point2d& b0,
                      const cv::Point2d& b1, cv::Point2d& out);
 
+/// How much print the quad carries: (98th - 2nd percentile) / 98th percentile of the grey inside
+/// the quad shrunk toward its centre by a fifth (clear of the outline's blur); 0 for a quad under
+/// 16 px. Dark print on paper gives 0.35 and more; plain cardboard, whose texture varies its grey
+/// by a tenth or two, 0.1-0.2.
+double print_spread(const cv::Mat& gray, const std::array<cv::Point2d, 4>& corners_px);
+
 /// True when every corner lies at least margin_px inside the image.
 bool quad_inside(const std::array<cv::Point2d, 4>& corners_px, cv::Size size, double margin_px);
 

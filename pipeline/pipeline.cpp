@@ -598,6 +598,10 @@ bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const Ref
     if (!agrees_with_corners(plane)) return false;
   }
 
+  // A box whose label is hidden (by another box, or turned away) can pass every test above: its
+  // cardboard is brighter than the bin and textured enough for SIFT. A label carries print.
+  if (fast && print_spread(lg, lq.quad.corners_px) < o.reconstruction.min_print_spread)
+    return false;
   std::array<int, 4> order{};
   if (!pose_from_plane(plane, lq.normalised, pose, order)) return false;
   for (int k = 0; k < 4; ++k) {

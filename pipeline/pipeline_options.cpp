@@ -143,6 +143,9 @@ Status ReconstructionOptions::validate() const {
   if (!(max_corner_transfer_px > 0)) {
     return out_of_range(key(s, "max_corner_transfer_px"), max_corner_transfer_px, "> 0");
   }
+  if (!(min_print_spread >= 0 && min_print_spread < 1)) {
+    return out_of_range(key(s, "min_print_spread"), min_print_spread, "[0, 1)");
+  }
   return Status::Ok();
 }
 

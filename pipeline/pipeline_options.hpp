@@ -71,6 +71,10 @@ struct ReconstructionOptions {
   int min_plane_points = 6;             ///< fewer triangulated inliers: the label is dropped
   double corner_weight = 20;            ///< weight of each triangulated corner vs one feature point
   double max_corner_transfer_px = 1.0;  ///< left/right corner pair: epipolar distance at most (px)
+  /// A label carries print: print_spread() of its left outline at least this (0 turns it off).
+  /// Cardboard (a box whose label is hidden, taken for a label) measures 0.1-0.2, printed labels
+  /// 0.35 and more.
+  double min_print_spread = 0.25;
   Status validate() const;
 };
 

@@ -329,9 +329,38 @@ TEST_CASE("JSON carries every field of the contract", "[pipeline]") {
   CHECK(e["labels"].empty());
 }
 
+TEST_CASE("print spread tells a printed label from plain cardboard", "[pipeline]") {
+  const auto label = rotated_rect({300, 240}, 140, 90, 17);
+  const auto box = rotated_rect({305, 245}, 200, 140, 17);
+  const cv::Mat img = draw_scene(label, &box, 1);
+  std::array<cv::Point2d, 4> corners{};
+  for (int k = 0; k < 4; ++k) corners[k] = label[k];
+  const double printed = print_spread(img, corners);
+  CHECK(printed >= 0.35);
+  // Cardboard: grey 140 with fibre-scale texture of a few grey levels and blotches, as boxes are.
+  cv::Mat card(480, 640, CV_32F), blotch(480, 640, CV_32F);
+  cv::setRNGSeed(3);
+  cv::randn(card, 0, 6);
+  cv::GaussianBlur(card, card, {0, 0}, 1.2);
+  cv::randn(blotch, 0, 40);
+  cv::GaussianBlur(blotch, blotch, {0, 0}, 8);
+  cv::Mat card8;
+  cv::Mat(card * 2.0 + blotch + 140).convertTo(card8, CV_8U);
+  const double plain = print_spread(card8, corners);
+  INFO("printed " << printed << ", cardboard " << plain);
+  CHECK(plain < PipelineOptions{}.reconstruction.min_print_spread);
+  CHECK(plain > 0);
+  // Degenerate quads measure nothing.
+  CHECK(print_spread(img, {cv::Point2d(10, 10), {12, 10}, {12, 12}, {10, 12}}) == 0);
+  CHECK(print_spread(cv::Mat(), corners) == 0);
+}
+
 TEST_CASE("options name the offending key", "[pipeline]") {
   PipelineOptions o;
   CHECK(o.validate().ok());
+  o.reconstruction.min_print_spread = 1;
+  CHECK(o.validate().error().find("pipeline.reconstruction.min_print_spread") != std::string::npos);
+  o = {};
   o.matching.max_rotation_deg = 0;
   REQUIRE_FALSE(o.validate().ok());
   CHECK(o.validate().error().find("pipeline.matching.max_rotation_deg") != std::string::npos);
