@@ -133,16 +133,32 @@ EdgeFit fit_edge(const cv::Mat& gray, const CameraModel& cam, const cv::Point2d&
   const int half_steps = search_steps + static_cast<int>(std::ceil(kWindowPx / kProfileStepPx)) + 1;
   const int steps = 2 * half_steps + 1;
 
+  // Each profile is a straight segment in ideal pixels. Only its two ends and its middle are
+  // distorted; the samples between follow the parabola through those three raw points. Over a
+  // profile (at most ~20 px) the lens bends the segment by far less than a thousandth of a
+  // pixel beyond that parabola, and distorting every sample (cv::projectPoints per point) was a
+  // fifth of the pipeline's time.
   std::vector<cv::Point2d> ideal;
-  ideal.reserve(static_cast<size_t>(profiles) * steps);
+  ideal.reserve(static_cast<size_t>(profiles) * 3);
+  const double half_len = half_steps * kProfileStepPx;
   for (int p = 0; p < profiles; ++p) {
     const double t = t0 + (len - 2 * t0) * (p + 0.5) / profiles;
     const cv::Point2d base = a + dir * t;
-    for (int k = -half_steps; k <= half_steps; ++k)
-      ideal.push_back(base + nrm * (k * kProfileStepPx));
+    ideal.push_back(base - nrm * half_len);
+    ideal.push_back(base);
+    ideal.push_back(base + nrm * half_len);
   }
-  std::vector<cv::Point2d> raw;
-  ideal_to_raw(ideal, cam, raw);
+  std::vector<cv::Point2d> ends;
+  ideal_to_raw(ideal, cam, ends);
+  std::vector<cv::Point2d> raw(static_cast<size_t>(profiles) * steps);
+  for (int p = 0; p < profiles; ++p) {
+    const cv::Point2d lo = ends[3 * p], mid = ends[3 * p + 1], hi = ends[3 * p + 2];
+    const cv::Point2d d1 = 0.5 * (hi - lo), d2 = 0.5 * (hi + lo) - mid;
+    for (int k = -half_steps; k <= half_steps; ++k) {
+      const double u = static_cast<double>(k) / half_steps;
+      raw[static_cast<size_t>(p) * steps + (k + half_steps)] = mid + u * d1 + u * u * d2;
+    }
+  }
 
   // Derivative profiles (grey levels per px) across the edge, one row per profile.
   const int dsteps = steps - 2;
