@@ -67,6 +67,10 @@ constexpr double kTransferredBandPx = 1.5;
 // lines up along nearly all of its length; an occluder over a tenth of the side does not.
 constexpr double kRefoundSideSupport = 0.9;
 
+// Side k (corner k to k+1) ends at the chamfer of a cut corner at `cut` (-1: none): it is
+// shortened, so its edge support does not say whether something is over it.
+bool side_at_cut(int k, int cut) { return cut >= 0 && (k == cut || (k + 1) % 4 == cut); }
+
 // A label found in one image only: where the other image shows it is searched for along the
 // epipolar line of its centroid by normalised cross-correlation with its own patch, over the depths
 // of the labels already found in the frame (kRecoverDepthMargin either side). The detector misses
@@ -229,6 +233,15 @@ struct Pipeline::Impl {
 
   PipelineResult run(const cv::Mat& left_in, const cv::Mat& right_in);
   std::vector<RefinedQuad> refine(const cv::Mat& gray, const LabelDetections& det, bool left);
+  // SIFT features of each label crop, undistorted (fast method).
+  void crop_features(const cv::Mat& lg, const cv::Mat& rg, const std::vector<LabelQuad>& lquads,
+                     const std::vector<LabelQuad>& rquads, std::vector<LabelFeatures>& lf,
+                     std::vector<LabelFeatures>& rf) const;
+  // Reconstructs each pair (in parallel; `same_index_only`: only pairs of a left and a right
+  // outline at the same index) and appends the poses that pass to `out`; returns how many did.
+  int reconstruct_pairs(const cv::Mat& lg, const cv::Mat& rg, const std::vector<RefinedQuad>& lq,
+                        const std::vector<RefinedQuad>& rq, const std::vector<LabelPair>& pairs,
+                        bool same_index_only, std::vector<LabelPose>& out, double& photo_ms) const;
   // The outline of a label found in image `from` only, looked for in image `to` (right when
   // `into_right`); false when no whole outline is there.
   bool recover(const cv::Mat& from, const cv::Mat& to, const RefinedQuad& q, bool into_right,
@@ -257,11 +270,8 @@ std::vector<RefinedQuad> Pipeline::Impl::refine(const cv::Mat& gray, const Label
         have_normalised = true;
         // A cut corner shortens the two sides that meet there (side k runs from corner k to
         // k+1).
-        for (int k = 0; k < 4; ++k) {
-          const int cut = r.quad.cut_index;
-          const bool shortened = cut >= 0 && (k == cut || (k + 1) % 4 == cut);
-          r.weak_side[k] = !shortened && q.edge_support[k] < kMinSideSupport;
-        }
+        for (int k = 0; k < 4; ++k)
+          r.weak_side[k] = !side_at_cut(k, r.quad.cut_index) && q.edge_support[k] < kMinSideSupport;
       } else {
         refine_corners_subpix(gray, r.quad, options.detection.corner_window_px);
       }
@@ -280,6 +290,49 @@ std::vector<RefinedQuad> Pipeline::Impl::refine(const cv::Mat& gray, const Label
            quad_inside(r.quad.corners_px, gray.size(), options.detection.border_margin_px);
   });
   return out;
+}
+
+void Pipeline::Impl::crop_features(const cv::Mat& lg, const cv::Mat& rg,
+                                   const std::vector<LabelQuad>& lquads,
+                                   const std::vector<LabelQuad>& rquads,
+                                   std::vector<LabelFeatures>& lf,
+                                   std::vector<LabelFeatures>& rf) const {
+  lf.assign(lquads.size(), {});
+  rf.assign(rquads.size(), {});
+  const int nl = static_cast<int>(lquads.size());
+  parallel(nl + static_cast<int>(rquads.size()), options.threads, [&](int i) {
+    if (i < nl) {
+      lf[i] = extract_label_features(lg, lquads[i], options.matching);
+      undistort_features(lf[i], calib.M1, calib.D1);
+    } else {
+      rf[i - nl] = extract_label_features(rg, rquads[i - nl], options.matching);
+      undistort_features(rf[i - nl], calib.M2, calib.D2);
+    }
+  });
+}
+
+int Pipeline::Impl::reconstruct_pairs(const cv::Mat& lg, const cv::Mat& rg,
+                                      const std::vector<RefinedQuad>& lq,
+                                      const std::vector<RefinedQuad>& rq,
+                                      const std::vector<LabelPair>& pairs, bool same_index_only,
+                                      std::vector<LabelPose>& out, double& photo_ms) const {
+  const int np = static_cast<int>(pairs.size());
+  std::vector<LabelPose> poses(np);
+  std::vector<char> ok(np, 0);
+  std::vector<double> refine_ms(np, 0.0);
+  parallel(np, options.threads, [&](int i) {
+    const LabelPair& p = pairs[i];
+    if (same_index_only && p.left != p.right) return;
+    ok[i] = reconstruct(lg, rg, lq[p.left], rq[p.right], p, poses[i], refine_ms[i]) ? 1 : 0;
+  });
+  int n = 0;
+  for (int i = 0; i < np; ++i) {
+    photo_ms += refine_ms[i];
+    if (!ok[i]) continue;
+    out.push_back(poses[i]);
+    ++n;
+  }
+  return n;
 }
 
 bool Pipeline::Impl::recover(const cv::Mat& from, const cv::Mat& to, const RefinedQuad& q,
@@ -304,11 +357,8 @@ bool Pipeline::Impl::recover(const cv::Mat& from, const cv::Mat& to, const Refin
                                              into_right ? calib.D2 : calib.D1, edge_options);
   if (!r.ok || !quad_inside(r.corners_px, to.size(), options.detection.border_margin_px))
     return false;
-  const int cut = q.quad.cut_index;
-  for (int k = 0; k < 4; ++k) {
-    const bool shortened = cut >= 0 && (k == cut || (k + 1) % 4 == cut);
-    if (!shortened && r.edge_support[k] < kRecoverSideSupport) return false;
-  }
+  for (int k = 0; k < 4; ++k)
+    if (!side_at_cut(k, q.quad.cut_index) && r.edge_support[k] < kRecoverSideSupport) return false;
   out = RefinedQuad{};
   out.quad = q.quad;
   out.quad.corners_px = r.corners_px;
@@ -676,18 +726,7 @@ PipelineResult Pipeline::Impl::run(const cv::Mat& left_in, const cv::Mat& right_
   for (const auto& q : rq) rquads.push_back(q.quad);
   std::vector<LabelFeatures> lf, rf;
   if (fast) {
-    lf.resize(lquads.size());
-    rf.resize(rquads.size());
-    const int nl = static_cast<int>(lquads.size());
-    parallel(nl + static_cast<int>(rquads.size()), options.threads, [&](int i) {
-      if (i < nl) {
-        lf[i] = extract_label_features(lg, lquads[i], options.matching);
-        undistort_features(lf[i], calib.M1, calib.D1);
-      } else {
-        rf[i - nl] = extract_label_features(rg, rquads[i - nl], options.matching);
-        undistort_features(rf[i - nl], calib.M2, calib.D2);
-      }
-    });
+    crop_features(lg, rg, lquads, rquads, lf, rf);
   } else {
     parallel(2, options.threads, [&](int i) {
       if (i == 0) {
@@ -705,19 +744,9 @@ PipelineResult Pipeline::Impl::run(const cv::Mat& left_in, const cv::Mat& right_
 
   // Stages 3 and 4: plane and pose per label pair.
   t = Clock::now();
-  const int np = static_cast<int>(sm.pairs.size());
-  std::vector<LabelPose> poses(np);
-  std::vector<char> ok(np, 0);
-  std::vector<double> refine_ms(np, 0.0);
-  parallel(np, options.threads, [&](int i) {
-    const LabelPair& p = sm.pairs[i];
-    ok[i] = reconstruct(lg, rg, lq[p.left], rq[p.right], p, poses[i], refine_ms[i]) ? 1 : 0;
-  });
   double photo_ms = 0;
-  for (int i = 0; i < np; ++i) {
-    photo_ms += refine_ms[i];
-    if (ok[i]) res.labels.push_back(poses[i]);
-  }
+  reconstruct_pairs(lg, rg, lq, rq, sm.pairs, false, res.labels, photo_ms);
+  const int np = static_cast<int>(sm.pairs.size());
   // Labels found in one image only, looked for in the other along their epipolar lines; what is
   // found there is matched and reconstructed like any pair.
   if (fast && options.refine.edges) {
@@ -770,33 +799,13 @@ PipelineResult Pipeline::Impl::run(const cv::Mat& left_in, const cv::Mat& right_
       std::vector<LabelQuad> nlq, nrq;
       for (const auto& q : nl) nlq.push_back(q.quad);
       for (const auto& q : nr) nrq.push_back(q.quad);
-      const int n = static_cast<int>(nl.size());
-      std::vector<LabelFeatures> nlf(n), nrf(n);
-      parallel(2 * n, options.threads, [&](int i) {
-        if (i < n) {
-          nlf[i] = extract_label_features(lg, nlq[i], options.matching);
-          undistort_features(nlf[i], calib.M1, calib.D1);
-        } else {
-          nrf[i - n] = extract_label_features(rg, nrq[i - n], options.matching);
-          undistort_features(nrf[i - n], calib.M2, calib.D2);
-        }
-      });
+      std::vector<LabelFeatures> nlf, nrf;
+      crop_features(lg, rg, nlq, nrq, nlf, nrf);
       const StereoMatches nsm =
           match_labels(nlq, nlf, nrq, nrf, calib, options.matching, false, options.threads);
-      const int nnp = static_cast<int>(nsm.pairs.size());
-      std::vector<LabelPose> nposes(nnp);
-      std::vector<char> nok(nnp, 0);
-      std::vector<double> nms(nnp, 0.0);
-      parallel(nnp, options.threads, [&](int i) {
-        const LabelPair& p = nsm.pairs[i];
-        if (p.left != p.right) return;  // only the outline with the one it was found from
-        nok[i] = reconstruct(lg, rg, nl[p.left], nr[p.right], p, nposes[i], nms[i]) ? 1 : 0;
-      });
-      for (int i = 0; i < nnp; ++i) {
-        photo_ms += nms[i];
-        if (nok[i]) res.labels.push_back(nposes[i]);
-      }
-      res.recovered_labels = static_cast<int>(std::count(nok.begin(), nok.end(), 1));
+      // Only each outline with the one it was found from.
+      res.recovered_labels =
+          reconstruct_pairs(lg, rg, nl, nr, nsm.pairs, true, res.labels, photo_ms);
     }
   }
   res.timing.reconstruct_ms = ms_since(t);
