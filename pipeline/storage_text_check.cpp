@@ -24,9 +24,13 @@ Status check_storage_text(std::string_view text) {
   // plain lines: fuzz_calibration). The files it reads for us are OpenCV's own YAML, so outside
   // brackets every line must be blank, a comment, the %YAML directive, a document marker, a `- `
   // item or a `key:` (an identifier); anything else is refused with its line number before
-  // OpenCV sees it.
+  // OpenCV sees it. A third loop (a 538-byte file from a 10-minute run, reduced to 30 bytes):
+  // `- ` items indented less than the first key (" a: d" then "- x", "- y"). OpenCV writes its
+  // top-level keys first and nothing less indented after them, so no key or item may be.
   int depth = 0;
   int line_no = 0;
+  std::size_t root_indent = std::string_view::npos;  // indentation of the first key or item
+  int root_line = 0;
   std::size_t pos = 0;
   while (pos < text.size()) {
     const std::size_t end = std::min(text.find('\n', pos), text.size());
@@ -64,6 +68,14 @@ Status check_storage_text(std::string_view text) {
       if (!ok) {
         return Status::Fail("line " + std::to_string(line_no) +
                             ": expected 'key: value', a '- ' item, '---' or a comment");
+      }
+      const bool content = !t.empty() && t[0] != '#' && t[0] != '%' && !marker;
+      if (content && root_indent == std::string_view::npos) {
+        root_indent = b;
+        root_line = line_no;
+      } else if (content && b < root_indent) {
+        return Status::Fail("line " + std::to_string(line_no) + ": indented less than line " +
+                            std::to_string(root_line) + ", the first key");
       }
     }
     for (const char c : line) {

@@ -93,6 +93,13 @@ TEST_CASE("a line OpenCV's YAML reader would loop on is refused with its number"
   const auto r2 = labelpose::parse_stereo_calibration("%YAML:1.0\nt: d\n.---\n ", "c.yaml");
   REQUIRE_FALSE(r2.ok());
   CHECK_THAT(r2.error(), Catch::StartsWith("c.yaml: line 3: expected"));
+  // A third (30 bytes): items indented less than the first key.
+  const auto r3 = labelpose::parse_stereo_calibration("%YAML:1.0\n a: d\n- x\n- y\n", "c.yaml");
+  REQUIRE_FALSE(r3.ok());
+  CHECK(r3.error() == "c.yaml: line 3: indented less than line 2, the first key");
+  // Indentation as OpenCV writes it (top-level keys at the left, items under a key) passes.
+  CHECK(labelpose::check_storage_text("%YAML:1.0\n---\nposes:\n   -\n      R: 1\n   - 2\nn: 3\n")
+            .ok());
   // What OpenCV writes (document marker, matrices over several lines, comments) still passes.
   CHECK(
       labelpose::check_storage_text("%YAML:1.0\n---\n# rig 1\nM1: !!opencv-matrix\n   rows: 3\n"
@@ -104,9 +111,10 @@ TEST_CASE("a line OpenCV's YAML reader would loop on is refused with its number"
 TEST_CASE("every calibration input that once crashed the loaders is refused cleanly",
           "[pipeline]") {
   // The fuzz corpus keeps them; each must come back as an error, never as an exception.
-  for (const char* name : {"regression-oversized-matrix", "regression-xml-attribute-at-end",
-                           "regression-length-error", "regression-nested-brackets-hang",
-                           "regression-xml-control-bytes", "regression-dash-line-hang"}) {
+  for (const char* name :
+       {"regression-oversized-matrix", "regression-xml-attribute-at-end", "regression-length-error",
+        "regression-nested-brackets-hang", "regression-xml-control-bytes",
+        "regression-dash-line-hang", "regression-dot-dash-hang", "regression-dedent-item-hang"}) {
     const auto path = std::string(LABELPOSE_SOURCE_DIR) + "/tests/fuzz/corpus/calibration/" + name;
     std::ifstream in(path, std::ios::binary);
     REQUIRE(in);
