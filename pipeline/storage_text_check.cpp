@@ -73,14 +73,22 @@ Status check_storage_text(std::string_view text) {
       if (content && root_indent == std::string_view::npos) {
         root_indent = b;
         root_line = line_no;
-      } else if (content && b < root_indent) {
-        return Status::Fail("line " + std::to_string(line_no) + ": indented less than line " +
-                            std::to_string(root_line) + ", the first key");
       }
+    }
+    // Inside brackets too: a matrix's continuation lines are indented under its key.
+    if (const auto b = line.find_first_not_of(" \t\r");
+        b != std::string_view::npos && line[b] != '#' && root_indent != std::string_view::npos &&
+        b < root_indent) {
+      return Status::Fail("line " + std::to_string(line_no) + ": indented less than line " +
+                          std::to_string(root_line) + ", the first key");
     }
     for (const char c : line) {
       depth += (c == '[' || c == '{') - (c == ']' || c == '}');
       if (depth > 16) return Status::Fail("brackets nested deeper than 16 levels");
+      // A closing bracket with none open (fuzz_calibration: "cols: }" and then lines indented
+      // less than the first key, which the checks above skipped while inside brackets).
+      if (depth < 0)
+        return Status::Fail("line " + std::to_string(line_no) + ": '" + c + "' closes no bracket");
     }
   }
   return Status::Ok();

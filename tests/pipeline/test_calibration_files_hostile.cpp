@@ -97,6 +97,10 @@ TEST_CASE("a line OpenCV's YAML reader would loop on is refused with its number"
   const auto r3 = labelpose::parse_stereo_calibration("%YAML:1.0\n a: d\n- x\n- y\n", "c.yaml");
   REQUIRE_FALSE(r3.ok());
   CHECK(r3.error() == "c.yaml: line 3: indented less than line 2, the first key");
+  // A fourth (CI's 20 s run): an unmatched '}' hid the lines after it from the checks.
+  const auto r4 = labelpose::parse_stereo_calibration("%YAML:1.0\n a: }\n- x\n- y\n", "c.yaml");
+  REQUIRE_FALSE(r4.ok());
+  CHECK(r4.error() == "c.yaml: line 2: '}' closes no bracket");
   // Indentation as OpenCV writes it (top-level keys at the left, items under a key) passes.
   CHECK(labelpose::check_storage_text("%YAML:1.0\n---\nposes:\n   -\n      R: 1\n   - 2\nn: 3\n")
             .ok());
@@ -114,7 +118,8 @@ TEST_CASE("every calibration input that once crashed the loaders is refused clea
   for (const char* name :
        {"regression-oversized-matrix", "regression-xml-attribute-at-end", "regression-length-error",
         "regression-nested-brackets-hang", "regression-xml-control-bytes",
-        "regression-dash-line-hang", "regression-dot-dash-hang", "regression-dedent-item-hang"}) {
+        "regression-dash-line-hang", "regression-dot-dash-hang", "regression-dedent-item-hang",
+        "regression-unbalanced-brace-hang"}) {
     const auto path = std::string(LABELPOSE_SOURCE_DIR) + "/tests/fuzz/corpus/calibration/" + name;
     std::ifstream in(path, std::ios::binary);
     REQUIRE(in);
