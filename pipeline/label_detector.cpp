@@ -140,6 +140,20 @@ void quad_contrast(const cv::Mat& img, LabelQuad& q, double ring_px, cv::Mat& sc
   q.contrast = q.mean_grey - (n_ring ? sum_ring / n_ring : 255.0);
 }
 
+// Index of the contour of largest area (0 when there is none), and that area.
+size_t largest_contour(const std::vector<std::vector<cv::Point>>& contours, double& area) {
+  size_t best = 0;
+  area = 0;
+  for (size_t i = 0; i < contours.size(); ++i) {
+    const double a = cv::contourArea(contours[i]);
+    if (a > area) {
+      area = a;
+      best = i;
+    }
+  }
+  return best;
+}
+
 // Grey level below which `q` of the pixels inside `outer` but outside `inner` (when given) lie.
 // Printing darkens a label's mean but not its paper level, so nesting decisions use this.
 double paper_level(const cv::Mat& img, const std::array<cv::Point2d, 4>& outer,
@@ -266,15 +280,8 @@ bool find_inner_label(const cv::Mat& gray, const LabelQuad& outer, const Detecti
     cv::morphologyEx(bright, bright, cv::MORPH_CLOSE, k);
     std::vector<std::vector<cv::Point>> contours;
     cv::findContours(bright, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_SIMPLE, box.tl());
-    size_t best = 0;
     double best_area = 0;
-    for (size_t i = 0; i < contours.size(); ++i) {
-      const double a = cv::contourArea(contours[i]);
-      if (a > best_area) {
-        best_area = a;
-        best = i;
-      }
-    }
+    const size_t best = largest_contour(contours, best_area);
     if (best_area < o.mser_min_area || best_area > 0.8 * outer.area_px) return false;
     std::vector<cv::Point> hull, poly;
     cv::convexHull(contours[best], hull);
@@ -390,15 +397,8 @@ LabelDetections LabelDetector::detect(const cv::Mat& gray) {
     contours.clear();
     cv::findContours(roi_mask_, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE, roi.tl());
     if (contours.empty()) continue;
-    size_t best = 0;
     double best_area = 0;
-    for (size_t i = 0; i < contours.size(); ++i) {
-      const double a = cv::contourArea(contours[i]);
-      if (a > best_area) {
-        best_area = a;
-        best = i;
-      }
-    }
+    const size_t best = largest_contour(contours, best_area);
     // Printing close to the label edge dents the region outline at detection resolution; the
     // convex hull restores the paper's outline. Real notches (occlusion) show as low solidity
     // here and, when subtler, fail the edge fit and the stereo corner check later.
