@@ -5,12 +5,10 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
-#include <new>
 #include <numbers>
 #include <opencv2/core/persistence.hpp>
 
-#include "pipeline/small_matrix.hpp"
-#include "pipeline/storage_text_check.hpp"
+#include "pipeline/storage_file.hpp"
 
 namespace labelpose {
 
@@ -94,36 +92,19 @@ Status save_robot_from_cam(const RigidTransform& robot_from_cam, const HandEyeRe
 
 namespace {
 
-/// `source` is a file name, or the text itself with FileStorage::MEMORY; `path` names it.
-Result<RigidTransform> read_robot_from_cam(const std::string& source, int flags,
-                                           const std::string& path) {
+/// Reads and checks the transform in `file`.
+Result<RigidTransform> read_robot_from_cam(const StorageFile& file) {
   cv::Mat m;
-  try {
-    cv::FileStorage fs(source, cv::FileStorage::READ | flags);
-    if (!fs.isOpened()) return Error{path + ": not an OpenCV FileStorage YAML/XML file"};
-    cv::FileNode n = fs["robot_from_cam"];
-    if (n.empty()) return Error{path + ": missing key 'robot_from_cam'"};
-    if (auto st = read_small_matrix(n, "robot_from_cam", 4, m); !st)
-      return Error{path + ": " + st.error()};
-    cv::FileNode units = fs["units"];
-    if (!units.empty() && (!units.isString() || static_cast<std::string>(units) != "mm")) {
-      return Error{path + ": units: only 'mm' is supported"};
-    }
-  } catch (const cv::Exception& e) {
-    return Error{path + ": cannot parse robot_from_cam: " + e.msg};
-  } catch (const std::bad_alloc&) {
-    return Error{path + ": cannot parse robot_from_cam: out of memory"};
-  } catch (const std::exception& e) {
-    // OpenCV's parser also lets std::length_error out of some malformed files (fuzz_calibration).
-    return Error{path + ": cannot parse robot_from_cam: " + e.what()};
-  }
+  if (auto st = file.matrix("robot_from_cam", 4, m); !st) return Error{st.error()};
+  std::string units = "mm";
+  if (auto st = file.optional_string("units", units); !st) return Error{st.error()};
+  if (units != "mm") return Error{file.name() + ": units: only 'mm' is supported"};
   if (m.total() != 16) {
-    return Error{path + ": robot_from_cam: expected 4x4, got " + std::to_string(m.rows) + "x" +
-                 std::to_string(m.cols)};
+    return Error{file.name() + ": robot_from_cam: expected 4x4, got " + std::to_string(m.rows) +
+                 "x" + std::to_string(m.cols)};
   }
-  m.convertTo(m, CV_64F);
   auto t = rigid_transform_from_matrix(cv::Matx44d(m.reshape(1, 4)));
-  if (!t) return Error{path + ": robot_from_cam: " + t.error()};
+  if (!t) return Error{file.name() + ": robot_from_cam: " + t.error()};
   return t;
 }
 
@@ -133,14 +114,15 @@ Result<RigidTransform> load_robot_from_cam(const std::string& path) {
   if (!std::filesystem::is_regular_file(path)) {
     return Error{path + ": robot_from_cam file not found or not a regular file"};
   }
-  if (auto st = check_storage_file(path); !st) return Error{st.error()};
-  return read_robot_from_cam(path, 0, path);
+  const auto file = StorageFile::load(path);
+  if (!file) return Error{file.error()};
+  return read_robot_from_cam(*file);
 }
 
 Result<RigidTransform> parse_robot_from_cam(const std::string& text, const std::string& name) {
-  if (text.empty()) return Error{name + ": empty robot_from_cam text"};
-  if (auto st = check_storage_text(text); !st) return Error{name + ": " + st.error()};
-  return read_robot_from_cam(text, cv::FileStorage::MEMORY, name);
+  const auto file = StorageFile::parse(text, name);
+  if (!file) return Error{file.error()};
+  return read_robot_from_cam(*file);
 }
 
 }  // namespace labelpose

@@ -4,11 +4,9 @@
 
 #include <cmath>
 #include <filesystem>
-#include <new>
 #include <opencv2/core/persistence.hpp>
 
-#include "pipeline/small_matrix.hpp"
-#include "pipeline/storage_text_check.hpp"
+#include "pipeline/storage_file.hpp"
 
 namespace labelpose {
 namespace {
@@ -82,59 +80,34 @@ Status check_image_size(const StereoCalibration& c, int width, int height) {
 
 namespace {
 
-/// Reads and validates a calibration from `source` (a file name, or the text itself with
-/// FileStorage::MEMORY); `path` names it in messages.
-Result<StereoCalibration> read_calibration(const std::string& source, int flags,
-                                           const std::string& path) {
+/// Reads and validates the calibration in `file`.
+Result<StereoCalibration> read_calibration(const StorageFile& file) {
   StereoCalibration c;
-  try {
-    cv::FileStorage fs(source, cv::FileStorage::READ | flags);
-    if (!fs.isOpened()) return Error{path + ": not an OpenCV FileStorage YAML/XML file"};
-    auto read_mat = [&](const char* key, int rows, int cols, cv::Mat& out) -> Status {
-      cv::FileNode n = fs[key];
-      if (n.empty()) return Status::Fail(std::string("missing key '") + key + "'");
-      cv::Mat m;
-      if (auto st = read_small_matrix(n, key, 16, m); !st) return st;
-      m.convertTo(m, CV_64F);
-      if (rows > 0 && (m.rows * m.cols != rows * cols)) {
-        return Status::Fail(std::string(key) + ": expected " + std::to_string(rows) + "x" +
-                            std::to_string(cols) + ", got " + std::to_string(m.rows) + "x" +
-                            std::to_string(m.cols));
-      }
-      out = rows > 0 ? m.reshape(1, rows) : m.reshape(1, 1);
-      return Status::Ok();
-    };
-    cv::Mat m1, m2, r, t;
-    for (auto [key, rows, cols, out] :
-         {std::tuple<const char*, int, int, cv::Mat*>{"M1", 3, 3, &m1},
-          {"D1", 0, 0, &c.D1},
-          {"M2", 3, 3, &m2},
-          {"D2", 0, 0, &c.D2},
-          {"R", 3, 3, &r},
-          {"T", 3, 1, &t}}) {
-      if (auto s = read_mat(key, rows, cols, *out); !s) return Error{path + ": " + s.error()};
+  cv::Mat m1, m2, r, t;
+  for (auto [key, rows, cols, out] : {std::tuple<const char*, int, int, cv::Mat*>{"M1", 3, 3, &m1},
+                                      {"D1", 0, 0, &c.D1},
+                                      {"M2", 3, 3, &m2},
+                                      {"D2", 0, 0, &c.D2},
+                                      {"R", 3, 3, &r},
+                                      {"T", 3, 1, &t}}) {
+    cv::Mat m;
+    if (auto st = file.matrix(key, 16, m); !st) return Error{st.error()};
+    if (rows > 0 && m.rows * m.cols != rows * cols) {
+      return Error{file.name() + ": " + key + ": expected " + std::to_string(rows) + "x" +
+                   std::to_string(cols) + ", got " + std::to_string(m.rows) + "x" +
+                   std::to_string(m.cols)};
     }
-    // OpenCV's stereo_calib sample stores R as a 3x3 matrix; accept a Rodrigues 3-vector too.
-    c.M1 = cv::Matx33d(m1);
-    c.M2 = cv::Matx33d(m2);
-    c.R = cv::Matx33d(r);
-    c.T = cv::Vec3d(t.at<double>(0), t.at<double>(1), t.at<double>(2));
-    for (auto [key, out] : {std::pair<const char*, int*>{"image_width", &c.image_width},
-                            {"image_height", &c.image_height}}) {
-      cv::FileNode n = fs[key];
-      if (n.empty()) continue;
-      if (!n.isInt()) return Error{path + ": " + key + ": expected an integer"};
-      *out = static_cast<int>(n);
-    }
-  } catch (const cv::Exception& e) {
-    return Error{path + ": cannot parse calibration: " + e.msg};
-  } catch (const std::bad_alloc&) {
-    return Error{path + ": cannot parse calibration: out of memory"};
-  } catch (const std::exception& e) {
-    // OpenCV's parser also lets std::length_error out of some malformed files (fuzz_calibration).
-    return Error{path + ": cannot parse calibration: " + e.what()};
+    *out = rows > 0 ? m.reshape(1, rows) : m.reshape(1, 1);
   }
-  if (auto s = validate(c); !s) return Error{path + ": " + s.error()};
+  c.M1 = cv::Matx33d(m1);
+  c.M2 = cv::Matx33d(m2);
+  c.R = cv::Matx33d(r);
+  c.T = cv::Vec3d(t.at<double>(0), t.at<double>(1), t.at<double>(2));
+  for (auto [key, out] : {std::pair<const char*, int*>{"image_width", &c.image_width},
+                          {"image_height", &c.image_height}}) {
+    if (auto st = file.optional_int(key, *out); !st) return Error{st.error()};
+  }
+  if (auto s = validate(c); !s) return Error{file.name() + ": " + s.error()};
   return c;
 }
 
@@ -144,15 +117,16 @@ Result<StereoCalibration> load_stereo_calibration(const std::string& path) {
   if (!std::filesystem::is_regular_file(path)) {
     return Error{path + ": calibration file not found or not a regular file"};
   }
-  if (auto st = check_storage_file(path); !st) return Error{st.error()};
-  return read_calibration(path, 0, path);
+  const auto file = StorageFile::load(path);
+  if (!file) return Error{file.error()};
+  return read_calibration(*file);
 }
 
 Result<StereoCalibration> parse_stereo_calibration(const std::string& text,
                                                    const std::string& name) {
-  if (text.empty()) return Error{name + ": empty calibration text"};
-  if (auto st = check_storage_text(text); !st) return Error{name + ": " + st.error()};
-  return read_calibration(text, cv::FileStorage::MEMORY, name);
+  const auto file = StorageFile::parse(text, name);
+  if (!file) return Error{file.error()};
+  return read_calibration(*file);
 }
 
 Status save_stereo_calibration(const StereoCalibration& c, const std::string& path) {

@@ -39,8 +39,8 @@ Status validate(const StereoCalibration& calib);
 /// Checks that images of width x height fit the calibration (when it records a size).
 Status check_image_size(const StereoCalibration& calib, int width, int height);
 
-/// Reads an OpenCV FileStorage YAML (or JSON) file; validates it. XML is refused (see
-/// pipeline/storage_text_check.hpp). Errors name the file and key.
+/// Reads an OpenCV FileStorage YAML or JSON file (pipeline/storage_file.hpp); validates it. XML
+/// is refused. Errors name the file, the line and the key.
 Result<StereoCalibration> load_stereo_calibration(const std::string& path);
 /// The same for the file's text (e.g. from a fuzzer or a test); `name` is used in messages.
 Result<StereoCalibration> parse_stereo_calibration(const std::string& text,

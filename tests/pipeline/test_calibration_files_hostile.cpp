@@ -8,7 +8,6 @@
 
 #include "pipeline/rigid_transform.hpp"
 #include "pipeline/stereo_calibration.hpp"
-#include "pipeline/storage_text_check.hpp"
 
 namespace {
 
@@ -37,15 +36,15 @@ TEST_CASE("a calibration matrix claiming a huge size is refused before OpenCV al
   const auto huge =
       labelpose::parse_stereo_calibration(calibration_with("D1", "100000", "100000"), "c.yaml");
   REQUIRE_FALSE(huge.ok());
-  CHECK(huge.error() == "c.yaml: D1: rows must be an integer 1..16");
+  CHECK(huge.error() == "c.yaml:8: D1: rows must be an integer 1..16");
   const auto negative =
       labelpose::parse_stereo_calibration(calibration_with("M2", "3", "-3"), "c.yaml");
   REQUIRE_FALSE(negative.ok());
-  CHECK(negative.error() == "c.yaml: M2: cols must be an integer 1..16");
+  CHECK(negative.error() == "c.yaml:13: M2: cols must be an integer 1..16");
   const auto text_rows =
       labelpose::parse_stereo_calibration(calibration_with("T", "three", "1"), "c.yaml");
   REQUIRE_FALSE(text_rows.ok());
-  CHECK(text_rows.error() == "c.yaml: T: rows must be an integer 1..16");
+  CHECK(text_rows.error() == "c.yaml:28: T: rows must be an integer 1..16");
 }
 
 TEST_CASE("robot_from_cam must be a small opencv-matrix", "[pipeline]") {
@@ -58,16 +57,17 @@ TEST_CASE("robot_from_cam must be a small opencv-matrix", "[pipeline]") {
       "  data: [1]\n",
       "r.yaml");
   REQUIRE_FALSE(huge.ok());
-  CHECK(huge.error() == "r.yaml: robot_from_cam: rows must be an integer 1..4");
+  CHECK(huge.error() == "r.yaml:2: robot_from_cam: rows must be an integer 1..4");
   const auto scalar = labelpose::parse_robot_from_cam("%YAML:1.0\nrobot_from_cam: 5\n", "r.yaml");
   REQUIRE_FALSE(scalar.ok());
-  CHECK(scalar.error() == "r.yaml: robot_from_cam: not an opencv-matrix");
+  CHECK(scalar.error() == "r.yaml:2: robot_from_cam: not an opencv-matrix");
   CHECK_FALSE(labelpose::parse_robot_from_cam("", "r.yaml").ok());
 }
 
-TEST_CASE("XML and NUL bytes are refused before OpenCV's parser sees them", "[pipeline]") {
+TEST_CASE("XML, gzip and NUL bytes are refused with a message saying so", "[pipeline]") {
   // fuzz_calibration's find: OpenCV 4.6's XML parser dereferences a null pointer when an
-  // attribute's '=' ends the text (a file cut short) or is followed by a NUL byte.
+  // attribute's '=' ends the text (a file cut short) or is followed by a NUL byte. We read
+  // YAML and JSON only (pipeline/storage_file.hpp).
   const auto cut = labelpose::parse_stereo_calibration("<?xml version=", "c.xml");
   REQUIRE_FALSE(cut.ok());
   CHECK_THAT(cut.error(), Catch::StartsWith("c.xml: XML is not accepted"));
@@ -82,34 +82,89 @@ TEST_CASE("XML and NUL bytes are refused before OpenCV's parser sees them", "[pi
   REQUIRE_FALSE(from_file.ok());
   CHECK_THAT(from_file.error(), Catch::StartsWith(path.string() + ": XML is not accepted"));
   std::filesystem::remove(path);
+  const auto gz =
+      labelpose::parse_stereo_calibration(std::string("\x1f\x8b\x08\0\0", 5), "c.yaml.gz");
+  REQUIRE_FALSE(gz.ok());
+  CHECK_THAT(gz.error(), Catch::StartsWith("c.yaml.gz: gzip-compressed"));
 }
 
-TEST_CASE("a line OpenCV's YAML reader would loop on is refused with its number", "[pipeline]") {
-  // fuzz_calibration's find, reduced: OpenCV 4.6 never returns from this (21 bytes).
-  const auto r = labelpose::parse_stereo_calibration("%YAML:1.0\n----x\nr---\nr", "c.yaml");
-  REQUIRE_FALSE(r.ok());
-  CHECK_THAT(r.error(), Catch::StartsWith("c.yaml: line 2: expected"));
-  // A second one (20 bytes): "---" inside a line after a key line.
-  const auto r2 = labelpose::parse_stereo_calibration("%YAML:1.0\nt: d\n.---\n ", "c.yaml");
-  REQUIRE_FALSE(r2.ok());
-  CHECK_THAT(r2.error(), Catch::StartsWith("c.yaml: line 3: expected"));
-  // A third (30 bytes): items indented less than the first key.
-  const auto r3 = labelpose::parse_stereo_calibration("%YAML:1.0\n a: d\n- x\n- y\n", "c.yaml");
-  REQUIRE_FALSE(r3.ok());
-  CHECK(r3.error() == "c.yaml: line 3: indented less than line 2, the first key");
-  // A fourth (CI's 20 s run): an unmatched '}' hid the lines after it from the checks.
-  const auto r4 = labelpose::parse_stereo_calibration("%YAML:1.0\n a: }\n- x\n- y\n", "c.yaml");
-  REQUIRE_FALSE(r4.ok());
-  CHECK(r4.error() == "c.yaml: line 2: '}' closes no bracket");
-  // Indentation as OpenCV writes it (top-level keys at the left, items under a key) passes.
-  CHECK(labelpose::check_storage_text("%YAML:1.0\n---\nposes:\n   -\n      R: 1\n   - 2\nn: 3\n")
-            .ok());
-  // What OpenCV writes (document marker, matrices over several lines, comments) still passes.
-  CHECK(
-      labelpose::check_storage_text("%YAML:1.0\n---\n# rig 1\nM1: !!opencv-matrix\n   rows: 3\n"
-                                    "   cols: 3\n   dt: d\n   data: [ 1., 0., 0.,\n       0., 1., "
-                                    "0., 0., 0., 1. ]\nimage_width: 1280\n")
-          .ok());
+TEST_CASE("text OpenCV's YAML reader looped on is refused with its line", "[pipeline]") {
+  // fuzz_calibration's finds, reduced: Debian's OpenCV 4.6 FileStorage never returns from any of
+  // these. yaml-cpp reads them (pipeline/storage_file.hpp); each is an error naming the line.
+  const std::pair<const char*, const char*> cases[] = {
+      {"%YAML:1.0\n----x\nr---\nr", "c.yaml:2: expected 'key: value' lines at the top level"},
+      {"%YAML:1.0\nt: d\n.---\n ", "c.yaml: missing key 'M1'"},
+      {"%YAML:1.0\n a: d\n- x\n- y\n", "c.yaml:3: a second YAML document; the file must hold one"},
+      {"%YAML:1.0\n a: }\n- x\n- y\n", "c.yaml:2:5: illegal flow end"},
+      {"%YAML:1.0#YAML:1.0x\n# = roata: [m: Sols: 4\n   dt: d\n  -\t###ldHandEye "
+       "AML:1.0SHA@\"\n\n-, -%",
+       "c.yaml:4: a second YAML document; the file must hold one"},
+  };
+  // And one yaml-cpp's LoadAll looped on (fuzz_calibration, reduced from 37 bytes): a lone ','.
+  const auto comma = labelpose::parse_stereo_calibration("%YAML:1.0\n,\n", "c.yaml");
+  REQUIRE_FALSE(comma.ok());
+  CHECK(comma.error() == "c.yaml:2: a second YAML document; the file must hold one");
+  for (const auto& [text, expected] : cases) {
+    INFO(text);
+    const auto r = labelpose::parse_stereo_calibration(text, "c.yaml");
+    REQUIRE_FALSE(r.ok());
+    CHECK_THAT(r.error(), Catch::StartsWith(expected));
+  }
+}
+
+TEST_CASE("calibration files as OpenCV writes them are read; a key given twice is not",
+          "[pipeline]") {
+  // YAML with a document marker, a comment, and matrices over several lines.
+  const std::string yaml = calibration_with("", "", "");
+  REQUIRE(labelpose::parse_stereo_calibration(yaml, "c.yaml").ok());
+  // The same in OpenCV's JSON form ("type_id" instead of the !!opencv-matrix tag).
+  const std::string json =
+      R"({ "M1": { "type_id": "opencv-matrix", "rows": 3, "cols": 3, "dt": "d",)"
+      R"( "data": [ 1000, 0, 640, 0, 1000, 480, 0, 0, 1 ] },)"
+      R"( "D1": { "type_id": "opencv-matrix", "rows": 1, "cols": 5, "dt": "d", "data": [0,0,0,0,0] },)"
+      R"( "M2": { "type_id": "opencv-matrix", "rows": 3, "cols": 3, "dt": "d",)"
+      R"( "data": [ 1000, 0, 640, 0, 1000, 480, 0, 0, 1 ] },)"
+      R"( "D2": { "type_id": "opencv-matrix", "rows": 1, "cols": 5, "dt": "d", "data": [0,0,0,0,0] },)"
+      R"( "R": { "type_id": "opencv-matrix", "rows": 3, "cols": 3, "dt": "d",)"
+      R"( "data": [ 1, 0, 0, 0, 1, 0, 0, 0, 1 ] },)"
+      R"( "T": { "type_id": "opencv-matrix", "rows": 3, "cols": 1, "dt": "d", "data": [-100, 0, 0] },)"
+      R"( "image_width": 1280, "image_height": 960 })";
+  const auto from_json = labelpose::parse_stereo_calibration(json, "c.json");
+  REQUIRE(from_json.ok());
+  CHECK(from_json->image_width == 1280);
+  CHECK(from_json->T[0] == -100);
+  CHECK(from_json->M1(0, 2) == 640);
+
+  const auto twice = labelpose::parse_stereo_calibration(yaml + "T: 3\n", "c.yaml");
+  REQUIRE_FALSE(twice.ok());
+  CHECK(twice.error() == "c.yaml:33: T: given twice (first at line 28)");
+  const auto short_data = labelpose::parse_stereo_calibration(
+      "%YAML:1.0\nM1: !!opencv-matrix\n  rows: 3\n  cols: 3\n  dt: d\n  data: [1, 2]\n", "c.yaml");
+  REQUIRE_FALSE(short_data.ok());
+  CHECK(short_data.error() == "c.yaml:2: M1: data holds 2 values, rows x cols 3x3 needs 9");
+  // D1 (line 8) with one value changed.
+  const auto with_d1 = [&](const std::string& dt, const std::string& data) {
+    std::string t = yaml;
+    const std::string d1 = "   dt: d\n   data: [0, 0, 0, 0, 0]";
+    t.replace(t.find(d1), d1.size(), "   dt: " + dt + "\n   data: [" + data + "]");
+    return labelpose::parse_stereo_calibration(t, "c.yaml");
+  };
+  REQUIRE(with_d1("u", "0, 1, 0, 255, 0").ok());
+  const auto word = with_d1("d", "0, x, 0, 0, 0");
+  REQUIRE_FALSE(word.ok());
+  CHECK(word.error() == "c.yaml:8: D1: data[1] is not a number");
+  const auto bytes = with_d1("u", "0, 0, 0, 300, 0");
+  REQUIRE_FALSE(bytes.ok());
+  CHECK(bytes.error() == "c.yaml:8: D1: data[3] = 300 does not fit dt 'u'");
+  const auto fraction = with_d1("i", "0, 0, 0.5, 0, 0");
+  REQUIRE_FALSE(fraction.ok());
+  CHECK(fraction.error() == "c.yaml:8: D1: data[2] = 0.5 does not fit dt 'i'");
+  const auto channels = with_d1("3d", "0, 0, 0, 0, 0");
+  REQUIRE_FALSE(channels.ok());
+  CHECK(channels.error() == "c.yaml:8: D1: dt must be one element type of u, c, w, s, i, f, d, h");
+  const auto width = labelpose::parse_stereo_calibration(yaml + "image_width: wide\n", "c.yaml");
+  REQUIRE_FALSE(width.ok());
+  CHECK(width.error() == "c.yaml:33: image_width: expected an integer");
 }
 
 TEST_CASE("every calibration input that once crashed the loaders is refused cleanly",
@@ -119,7 +174,8 @@ TEST_CASE("every calibration input that once crashed the loaders is refused clea
        {"regression-oversized-matrix", "regression-xml-attribute-at-end", "regression-length-error",
         "regression-nested-brackets-hang", "regression-xml-control-bytes",
         "regression-dash-line-hang", "regression-dot-dash-hang", "regression-dedent-item-hang",
-        "regression-unbalanced-brace-hang"}) {
+        "regression-unbalanced-brace-hang", "regression-flow-in-comment-hang",
+        "regression-comma-loadall-hang"}) {
     const auto path = std::string(LABELPOSE_SOURCE_DIR) + "/tests/fuzz/corpus/calibration/" + name;
     std::ifstream in(path, std::ios::binary);
     REQUIRE(in);
