@@ -70,6 +70,7 @@ double rotation_difference_deg(const cv::Matx33d& a, const cv::Matx33d& b) {
 
 Status save_robot_from_cam(const RigidTransform& robot_from_cam, const HandEyeReport& report,
                            const std::string& path) {
+  if (auto st = check_storage_path(path); !st) return st;
   try {
     cv::FileStorage fs(path, cv::FileStorage::WRITE);
     if (!fs.isOpened()) return Status::Fail(path + ": cannot open for writing");

@@ -130,6 +130,7 @@ Result<StereoCalibration> parse_stereo_calibration(const std::string& text,
 }
 
 Status save_stereo_calibration(const StereoCalibration& c, const std::string& path) {
+  if (auto st = check_storage_path(path); !st) return st;
   try {
     cv::FileStorage fs(path, cv::FileStorage::WRITE);
     if (!fs.isOpened()) return Status::Fail(path + ": cannot open for writing");

@@ -6,6 +6,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
+#include <cctype>
 #include <charconv>
 #include <cmath>
 #include <fstream>
@@ -100,6 +101,20 @@ class DocumentMarks : public YAML::EventHandler {
 };
 
 }  // namespace
+
+Status check_storage_path(const std::string& path) {
+  std::string lower = path;
+  std::transform(lower.begin(), lower.end(), lower.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  for (const char* ext : {".xml", ".gz"}) {
+    if (lower.ends_with(ext)) {
+      return Status::Fail(path +
+                          ": XML and compressed files are not read back (labelposed reads "
+                          "YAML or JSON): name it .yaml or .json");
+    }
+  }
+  return Status::Ok();
+}
 
 StorageFile::StorageFile(std::string name, std::shared_ptr<const YAML::Node> root)
     : name_(std::move(name)), root_(std::move(root)) {}

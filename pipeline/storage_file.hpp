@@ -29,6 +29,11 @@ namespace labelpose {
 ///
 /// Errors name the file, the line (1-based) and the key: "calib.yaml:12: D1: rows must be an
 /// integer 1..16".
+/// Refuses a file name cv::FileStorage would write as something StorageFile does not read back:
+/// ".xml" (XML) and ".gz" (compressed), any case. Every other name is written as YAML, or JSON
+/// for ".json". Error: "PATH: ...".
+Status check_storage_path(const std::string& path);
+
 class StorageFile {
  public:
   /// Parses `text`; `name` (the file, for messages) starts every error.

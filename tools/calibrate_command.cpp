@@ -14,6 +14,7 @@
 #include "pipeline/calib_pairs.hpp"
 #include "pipeline/chessboard_calibration.hpp"
 #include "pipeline/stereo_calibration.hpp"
+#include "pipeline/storage_file.hpp"
 #include "tools/commands.hpp"
 
 namespace labelpose::tools {
@@ -107,6 +108,7 @@ Result<CalibrateArgs> parse(const Args& args) {
                          {"--out", &a.out}}) {
     if (v->empty()) return Error{std::string("missing ") + name};
   }
+  if (auto st = check_storage_path(a.out); !st) return Error{"--out " + st.error()};
   auto b = parse_board_size(board_text);
   if (!b) return Error{b.error()};
   a.board = *b;

@@ -10,6 +10,7 @@
 #include "pipeline/rigid_transform.hpp"
 #include "pipeline/rotation_conventions.hpp"
 #include "pipeline/stereo_calibration.hpp"
+#include "pipeline/storage_file.hpp"
 #include "tools/commands.hpp"
 
 namespace labelpose::tools {
@@ -85,6 +86,7 @@ int handeye_command(const Args& args) {
       return fail(std::string("missing ") + name);
     }
   }
+  if (auto st = check_storage_path(out_path); !st) return fail("--out " + st.error());
   auto size = parse_board_size(board_text);
   if (!size) return fail(size.error());
   ChessboardSpec board{*size, 0};

@@ -32,18 +32,35 @@ std::string write_text(const std::string& name, const std::string& text) {
 
 }  // namespace
 
-TEST_CASE("calibration round-trips through the file format") {
+TEST_CASE("calibration round-trips through the file format, YAML and JSON, bit for bit") {
   auto c = good_calibration();
   c.D1.at<double>(0) = -0.12;
-  const auto path = temp_path("calib_roundtrip.yaml");
-  REQUIRE(labelpose::save_stereo_calibration(c, path).ok());
-  auto loaded = labelpose::load_stereo_calibration(path);
-  REQUIRE(loaded.ok());
-  CHECK(loaded->M1(0, 0) == Approx(1000));
-  CHECK(loaded->D1.at<double>(0) == Approx(-0.12));
-  CHECK(loaded->T[0] == Approx(-50));
-  CHECK(loaded->image_width == 1280);
-  CHECK(loaded->baseline_mm() == Approx(50));
+  c.M2(0, 2) = 641.0 / 3.0;  // a value with no short decimal form
+  for (const char* name : {"calib_roundtrip.yaml", "calib_roundtrip.json"}) {
+    INFO(name);
+    const auto path = temp_path(name);
+    REQUIRE(labelpose::save_stereo_calibration(c, path).ok());
+    auto loaded = labelpose::load_stereo_calibration(path);
+    REQUIRE(loaded.ok());
+    CHECK(cv::norm(cv::Mat(loaded->M1), cv::Mat(c.M1), cv::NORM_INF) == 0);
+    CHECK(cv::norm(cv::Mat(loaded->M2), cv::Mat(c.M2), cv::NORM_INF) == 0);
+    CHECK(cv::norm(loaded->D1, c.D1, cv::NORM_INF) == 0);
+    CHECK(cv::norm(loaded->D2, c.D2, cv::NORM_INF) == 0);
+    CHECK(cv::norm(cv::Mat(loaded->R), cv::Mat(c.R), cv::NORM_INF) == 0);
+    CHECK(cv::norm(cv::Mat(loaded->T), cv::Mat(c.T), cv::NORM_INF) == 0);
+    CHECK(loaded->image_width == 1280);
+    CHECK(loaded->baseline_mm() == Approx(50));
+  }
+  // What would be written but not read back is refused before anything is written.
+  for (const char* name : {"calib_roundtrip.xml", "calib_roundtrip.YML.GZ"}) {
+    const auto path = temp_path(name);
+    const auto st = labelpose::save_stereo_calibration(c, path);
+    REQUIRE_FALSE(st.ok());
+    CHECK(st.error() == path +
+                            ": XML and compressed files are not read back (labelposed reads YAML "
+                            "or JSON): name it .yaml or .json");
+    CHECK_FALSE(std::filesystem::exists(path));
+  }
 }
 
 TEST_CASE("the fundamental matrix satisfies the epipolar constraint") {

@@ -186,6 +186,11 @@ TEST_CASE("calibrate refuses bad input with one line on stderr and exit 2") {
     r = run(dir, "calibrate --board 9by6 --square-mm 25 --left a --right b --out c");
     CHECK(r.exit_code == 2);
     CHECK(r.err.find("COLSxROWS") != std::string::npos);
+    // A file the daemon could not read back (cv::FileStorage writes XML for .xml).
+    r = run(dir, "calibrate --board 9x6 --square-mm 25 --left a --right b --out calib.xml");
+    CHECK(r.exit_code == 2);
+    CHECK(r.err.find("--out calib.xml: XML and compressed files are not read back") !=
+          std::string::npos);
   }
 }
 
