@@ -45,7 +45,8 @@ std::string to_json(const PipelineResult& r) {
                       {"ok", r.ok},
                       {"message", r.message},
                       {"left_candidates", r.left_candidates},
-                      {"right_candidates", r.right_candidates}};
+                      {"right_candidates", r.right_candidates},
+                      {"recovered_labels", r.recovered_labels}};
   return j.dump();
 }
 

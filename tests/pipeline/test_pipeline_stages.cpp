@@ -304,6 +304,7 @@ TEST_CASE("JSON carries every field of the contract", "[pipeline]") {
   r.labels[0].cut_corner = true;
   r.best = 0;
   r.timing.total_ms = 12.5;
+  r.recovered_labels = 1;
   const auto j = nlohmann::json::parse(to_json(r));
   REQUIRE(j["labels"].size() == 1);
   const auto& l = j["labels"][0];
@@ -319,6 +320,7 @@ TEST_CASE("JSON carries every field of the contract", "[pipeline]") {
   CHECK(l["matches"] == 7);
   CHECK(l["cut_corner"] == true);
   CHECK(j["best"] == 0);
+  CHECK(j["recovered_labels"] == 1);  // of the labels, how many were found in one image only
   for (const char* key : {"detect", "match", "reconstruct", "total"}) {
     CHECK(j["timing_ms"].contains(key));
   }
