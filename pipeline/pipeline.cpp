@@ -549,9 +549,12 @@ bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const Ref
     if (Xc.size() == 4) {
       const PlaneFit corner_fit = fit_plane_lsq(Xc, {});
       const double corner_sigma = depth_sigma_mm(calib, z_med, kCornerSigmaPx);
-      // Right angles, as far as the corners' depth noise lets them show: a corner's depth error
-      // turns each side through about sigma / length, which on a small label far away is more
-      // than kMaxCornerCos allows.
+      // Right angles, as far as the corners' depth noise lets them show: each side turns through
+      // about sigma / length for each of its two ends, so the angle at corner k moves with the
+      // depth errors of three corners (k and both neighbours): variance 2 sigma^2 (1/l0^2 +
+      // 1/l1^2). On a small label far away that is more than kMaxCornerCos allows. (Counting
+      // corner k alone, as until 2e4ed4d, refused small far labels whose corners were within
+      // their noise: 4 of 490 paper-geometry labels on bench seeds 2 and 3.)
       bool square = true;
       // A cut-off corner is where the lines of two sides meet beyond what is seen of them: no
       // observed point, and extrapolated, so its angle is allowed twice the noise.
@@ -562,7 +565,7 @@ bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const Ref
         const double cos_k = std::abs(e1.dot(e0)) / (l1 * l0 + 1e-12);
         const double noise_rad = (k == cut ? 2.0 : 1.0) * o.reconstruction.plane_inlier_sigma *
                                  corner_sigma *
-                                 std::sqrt(1.0 / (l1 * l1 + 1e-12) + 1.0 / (l0 * l0 + 1e-12));
+                                 std::sqrt(2.0 / (l1 * l1 + 1e-12) + 2.0 / (l0 * l0 + 1e-12));
         const double allowed =
             std::max(kMaxCornerCos, std::sin(std::min(noise_rad, kMaxAngleNoise)));
         if (cos_k > allowed) square = false;
