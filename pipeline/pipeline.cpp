@@ -546,8 +546,11 @@ bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const Ref
     if (bad >= 2 && kRejectInconsistentCorners) return false;
     cv::Vec3d cc(0, 0, 0);
     for (const auto& X : Xc) cc += X * (1.0 / static_cast<double>(Xc.size()));
+    // The four corners' own plane: fitted once here; Xc is only ever cleared after this, so
+    // wherever it still holds four corners below, this is their plane.
+    PlaneFit corner_fit;
     if (Xc.size() == 4) {
-      const PlaneFit corner_fit = fit_plane_lsq(Xc, {});
+      corner_fit = fit_plane_lsq(Xc, {});
       const double corner_sigma = depth_sigma_mm(calib, z_med, kCornerSigmaPx);
       // Right angles, as far as the corners' depth noise lets them show: each side turns through
       // about sigma / length for each of its two ends, so the angle at corner k moves with the
@@ -584,9 +587,8 @@ bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const Ref
     if (Xc.size() == 4 && std::abs(plane.distance(cc)) > thr) {
       // Four consistent corners of a right-angled planar outline, and a feature plane elsewhere:
       // the features matched repeated print. The corners' plane decides which features count.
-      const PlaneFit corner_plane = fit_plane_lsq(Xc, {});
-      if (corner_plane.ok) {
-        plane = corner_plane.plane;
+      if (corner_fit.ok) {
+        plane = corner_fit.plane;
         inliers.clear();
         for (const auto& p : pts) {
           if (std::abs(plane.distance(p)) < thr) inliers.push_back(p);
@@ -643,8 +645,7 @@ bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const Ref
         // Far away, the depth noise of a few dozen features can tilt their plane so far that the
         // alignment started from it runs off (depth or normal change over its limits) or ends
         // away from the corners. The four consistent stereo corners are a plane of their own.
-        const PlaneFit corner_plane = fit_plane_lsq(Xc, {});
-        if (corner_plane.ok && refine_from(corner_plane.plane, refined)) plane = refined;
+        if (corner_fit.ok && refine_from(corner_fit.plane, refined)) plane = refined;
       }
       refine_ms += ms_since(t);
     }
