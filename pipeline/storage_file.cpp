@@ -15,7 +15,6 @@
 #include <map>
 #include <optional>
 #include <sstream>
-#include <vector>
 
 namespace labelpose {
 namespace {
@@ -75,6 +74,21 @@ std::optional<IntegerRange> integer_range(char dt) {
     default:
       return std::nullopt;
   }
+}
+
+/// The first key of the map `node` that it gives a second time, and the line of the first.
+struct RepeatedKey {
+  YAML::Node key;
+  int first_line;
+};
+std::optional<RepeatedKey> repeated_key(const YAML::Node& node) {
+  std::map<std::string, int> seen;  // key -> line
+  for (const auto& kv : node) {
+    const std::string key = kv.first.IsScalar() ? kv.first.Scalar() : "";
+    const auto [it, fresh] = seen.emplace(key, kv.first.Mark().line + 1);
+    if (!fresh) return RepeatedKey{kv.first, it->second};
+  }
+  return std::nullopt;
 }
 
 /// Parser events are not needed, only where a second document starts.
@@ -141,14 +155,15 @@ Result<StorageFile> StorageFile::parse(std::string_view text, const std::string&
     // parser for the next document for ever, one null document each time, until memory runs
     // out: fuzz_calibration). The parser itself is asked for two documents at most, to tell a
     // second one; YAML::Load then builds the first.
-    std::istringstream stream{std::string(text)};
+    const std::string owned(text);
+    std::istringstream stream(owned);
     YAML::Parser parser(stream);
     DocumentMarks marks;
     if (parser.HandleNextDocument(marks) && parser.HandleNextDocument(marks)) {
       return Error{name + ":" + std::to_string(marks.second_start.line + 1) +
                    ": a second YAML document; the file must hold one"};
     }
-    root = YAML::Load(std::string(text));
+    root = YAML::Load(owned);
   } catch (const YAML::Exception& e) {
     if (e.mark.is_null()) return Error{name + ": " + e.msg};
     return Error{name + ":" + std::to_string(e.mark.line + 1) + ":" +
@@ -160,15 +175,11 @@ Result<StorageFile> StorageFile::parse(std::string_view text, const std::string&
   if (!root.IsMap()) {
     return Error{where(name, root) + ": expected 'key: value' lines at the top level"};
   }
-  std::map<std::string, int> seen;  // key -> line, to refuse a key given twice
-  for (const auto& kv : root) {
+  for (const auto& kv : root)
     if (!kv.first.IsScalar()) return Error{where(name, kv.first) + ": a key must be a word"};
-    const int line = kv.first.Mark().line + 1;
-    const auto [it, fresh] = seen.emplace(kv.first.Scalar(), line);
-    if (!fresh) {
-      return Error{where(name, kv.first) + ": " + kv.first.Scalar() +
-                   ": given twice (first at line " + std::to_string(it->second) + ")"};
-    }
+  if (const auto r = repeated_key(root)) {
+    return Error{where(name, r->key) + ": " + r->key.Scalar() + ": given twice (first at line " +
+                 std::to_string(r->first_line) + ")"};
   }
   return StorageFile(name, std::make_shared<const YAML::Node>(root));
 }
@@ -199,12 +210,11 @@ Status StorageFile::matrix(const std::string& key, int max_side, cv::Mat& out) c
                          tag == "tag:yaml.org,2002:opencv-matrix")) {
     return Status::Fail(at + "not an opencv-matrix");
   }
-  std::vector<std::string> fields;
+  if (const auto r = repeated_key(node)) {
+    return Status::Fail(at + (r->key.IsScalar() ? r->key.Scalar() : "") + " given twice");
+  }
   for (const auto& kv : node) {
     const std::string field = kv.first.IsScalar() ? kv.first.Scalar() : "";
-    if (std::find(fields.begin(), fields.end(), field) != fields.end())
-      return Status::Fail(at + field + " given twice");
-    fields.push_back(field);
     if (field == "type_id") {
       if (!kv.second.IsScalar() || kv.second.Scalar() != "opencv-matrix")
         return Status::Fail(at + "not an opencv-matrix (type_id)");

@@ -138,6 +138,12 @@ TEST_CASE("calibration files as OpenCV writes them are read; a key given twice i
   const auto twice = labelpose::parse_stereo_calibration(yaml + "T: 3\n", "c.yaml");
   REQUIRE_FALSE(twice.ok());
   CHECK(twice.error() == "c.yaml:33: T: given twice (first at line 28)");
+  const auto rows_twice = labelpose::parse_stereo_calibration(
+      "%YAML:1.0\nM1: !!opencv-matrix\n  rows: 3\n  rows: 3\n  cols: 3\n  dt: d\n"
+      "  data: [1, 0, 0, 0, 1, 0, 0, 0, 1]\n",
+      "c.yaml");
+  REQUIRE_FALSE(rows_twice.ok());
+  CHECK(rows_twice.error() == "c.yaml:2: M1: rows given twice");
   const auto short_data = labelpose::parse_stereo_calibration(
       "%YAML:1.0\nM1: !!opencv-matrix\n  rows: 3\n  cols: 3\n  dt: d\n  data: [1, 2]\n", "c.yaml");
   REQUIRE_FALSE(short_data.ok());
@@ -150,18 +156,21 @@ TEST_CASE("calibration files as OpenCV writes them are read; a key given twice i
     return labelpose::parse_stereo_calibration(t, "c.yaml");
   };
   REQUIRE(with_d1("u", "0, 1, 0, 255, 0").ok());
-  const auto word = with_d1("d", "0, x, 0, 0, 0");
-  REQUIRE_FALSE(word.ok());
-  CHECK(word.error() == "c.yaml:8: D1: data[1] is not a number");
-  const auto bytes = with_d1("u", "0, 0, 0, 300, 0");
-  REQUIRE_FALSE(bytes.ok());
-  CHECK(bytes.error() == "c.yaml:8: D1: data[3] = 300 does not fit dt 'u'");
-  const auto fraction = with_d1("i", "0, 0, 0.5, 0, 0");
-  REQUIRE_FALSE(fraction.ok());
-  CHECK(fraction.error() == "c.yaml:8: D1: data[2] = 0.5 does not fit dt 'i'");
-  const auto channels = with_d1("3d", "0, 0, 0, 0, 0");
-  REQUIRE_FALSE(channels.ok());
-  CHECK(channels.error() == "c.yaml:8: D1: dt must be one element type of u, c, w, s, i, f, d, h");
+  const struct {
+    const char *dt, *data, *expected;
+  } refused[] = {
+      {"d", "0, x, 0, 0, 0", "c.yaml:8: D1: data[1] is not a number"},
+      {"u", "0, 0, 0, 300, 0", "c.yaml:8: D1: data[3] = 300 does not fit dt 'u'"},
+      {"i", "0, 0, 0.5, 0, 0", "c.yaml:8: D1: data[2] = 0.5 does not fit dt 'i'"},
+      {"3d", "0, 0, 0, 0, 0",
+       "c.yaml:8: D1: dt must be one element type of u, c, w, s, i, f, d, h"},
+  };
+  for (const auto& c : refused) {
+    INFO("dt " << c.dt << ", data " << c.data);
+    const auto r = with_d1(c.dt, c.data);
+    REQUIRE_FALSE(r.ok());
+    CHECK(r.error() == c.expected);
+  }
   const auto width = labelpose::parse_stereo_calibration(yaml + "image_width: wide\n", "c.yaml");
   REQUIRE_FALSE(width.ok());
   CHECK(width.error() == "c.yaml:33: image_width: expected an integer");
