@@ -9,6 +9,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include <chrono>
 #include <condition_variable>
 #include <deque>
 #include <nlohmann/json.hpp>
@@ -274,9 +275,11 @@ Status StatusHttpServer::start() {
   if (listen_fd_ >= 0) (void)::listen(listen_fd_, 128);
   bound_port_ = port;
   stopping_ = false;
+  listener_done_ = false;
   listener_ = std::thread([this] {
     lower_this_thread_priority();
     http_->listen_after_bind();
+    listener_done_ = true;
   });
   return Status::Ok();
 }
@@ -284,6 +287,14 @@ Status StatusHttpServer::start() {
 void StatusHttpServer::stop() {
   if (!http_) return;
   stopping_ = true;
+  // httplib's stop() does nothing until listen_after_bind() has marked the server running, and
+  // the niced listener thread may not have got that far on a loaded machine: a SIGTERM right
+  // after the start left it blocked in accept() and the daemon never exited (seen under ASan in
+  // 2 of 12 runs of "SIGTERM stops cleanly"). So wait for it to run (or to have given up), then
+  // stop it once: a second stop() of a running server trips httplib's assertion on the socket.
+  while (!listener_done_ && !http_->is_running()) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
   http_->stop();
   if (listener_.joinable()) listener_.join();
   http_.reset();

@@ -70,7 +70,8 @@ class StatusHttpServer {
   std::atomic<int> bound_port_{0};
   int listen_fd_ = -1;  ///< the listening socket while start() binds it
   std::atomic<bool> stopping_{false};
-  std::mutex frame_mutex_;  ///< HTTP threads only: the JPEG cache
+  std::atomic<bool> listener_done_{false};  // listen_after_bind() has returned
+  std::mutex frame_mutex_;                  ///< HTTP threads only: the JPEG cache
   std::unique_ptr<FrameCache> frame_;
   std::mutex trigger_mutex_;  ///< one LOCATE from the page at a time
 };

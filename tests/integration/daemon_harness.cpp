@@ -213,7 +213,15 @@ std::optional<int> DaemonProcess::wait_exit(std::chrono::milliseconds timeout) {
       pid_ = -1;
       return WIFEXITED(st) ? WEXITSTATUS(st) : -WTERMSIG(st);
     }
-    if (Clock::now() >= deadline) return std::nullopt;
+    if (Clock::now() >= deadline) {
+      // A daemon that does not stop is a hang to fix: its threads' stacks say where it waits.
+      std::fprintf(stderr, "labelposed (pid %d) has not exited; its log:\n%s\n",
+                   static_cast<int>(pid_), log().c_str());
+      const std::string gdb = "gdb -p " + std::to_string(pid_) +
+                              " -batch -ex 'thread apply all bt' 2>&1 | grep -v '^\\[' >&2";
+      if (std::system(gdb.c_str()) != 0) std::fprintf(stderr, "(no stacks: gdb failed)\n");
+      return std::nullopt;
+    }
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }
   return std::nullopt;
