@@ -15,6 +15,7 @@
 #include <thread>
 
 #include "drivers/frame_pairing.hpp"
+#include "drivers/json_text.hpp"
 #include "drivers/pixel_conversion.hpp"
 
 namespace labelpose::drivers {
@@ -94,19 +95,6 @@ std::string take_error(GError*& error) {
   std::string msg = error != nullptr ? error->message : "unknown error";
   if (error != nullptr) g_clear_error(&error);
   return msg;
-}
-
-std::string json_escape(const std::string& s) {
-  std::string out;
-  for (const char c : s) {
-    if (c == '"' || c == '\\') {
-      out += '\\';
-      out += c;
-    } else if (static_cast<unsigned char>(c) >= 0x20) {
-      out += c;
-    }
-  }
-  return out;
 }
 
 // One connected camera: owned by whoever holds Impl::control_mutex (or by the supervisor
@@ -309,17 +297,18 @@ std::string AravisStereoSource::Impl::configure(const AravisCameraOptions& o, Ca
 
   // Read everything back: what the camera accepted is what gets recorded with each grab.
   std::ostringstream js;
-  const auto str = [](const char* s) { return json_escape(s != nullptr ? s : ""); };
+  const auto str = [](const char* s) { return json_string(s != nullptr ? s : ""); };
   int rx = 0, ry = 0, rw = 0, rh = 0, bx = 1, by = 1;
   arv_camera_get_region(c, &rx, &ry, &rw, &rh, nullptr);
   if (arv_camera_is_binning_available(c, nullptr)) arv_camera_get_binning(c, &bx, &by, nullptr);
-  js << "{\"device_id\":\"" << str(arv_camera_get_device_id(c, nullptr)) << "\",\"vendor\":\""
-     << str(arv_camera_get_vendor_name(c, nullptr)) << "\",\"model\":\""
-     << str(arv_camera_get_model_name(c, nullptr)) << "\",\"serial\":\""
-     << str(arv_camera_get_device_serial_number(c, nullptr)) << "\",\"opened_as\":\""
-     << json_escape(cam.description) << "\",\"pixel_format\":\""
-     << str(arv_camera_get_pixel_format_as_string(c, nullptr)) << "\",\"region\":{\"x\":" << rx
-     << ",\"y\":" << ry << ",\"width\":" << rw << ",\"height\":" << rh << "},\"binning\":" << bx
+  js << "{\"device_id\":" << str(arv_camera_get_device_id(c, nullptr))
+     << ",\"vendor\":" << str(arv_camera_get_vendor_name(c, nullptr))
+     << ",\"model\":" << str(arv_camera_get_model_name(c, nullptr))
+     << ",\"serial\":" << str(arv_camera_get_device_serial_number(c, nullptr))
+     << ",\"opened_as\":" << json_string(cam.description)
+     << ",\"pixel_format\":" << str(arv_camera_get_pixel_format_as_string(c, nullptr))
+     << ",\"region\":{\"x\":" << rx << ",\"y\":" << ry << ",\"width\":" << rw
+     << ",\"height\":" << rh << "},\"binning\":" << bx
      << ",\"exposure_us\":" << arv_camera_get_exposure_time(c, nullptr) << ",\"gain\":"
      << (arv_camera_is_gain_available(c, nullptr) ? arv_camera_get_gain(c, nullptr) : 0.0)
      << ",\"frame_rate\":"
@@ -334,7 +323,7 @@ std::string AravisStereoSource::Impl::configure(const AravisCameraOptions& o, Ca
   for (const auto& [name, value] : o.features) {
     ArvGcNode* node = arv_device_get_feature(device, name.c_str());
     const char* back = arv_gc_feature_node_get_value_as_string(ARV_GC_FEATURE_NODE(node), nullptr);
-    js << (first ? "" : ",") << "\"" << json_escape(name) << "\":\"" << str(back) << "\"";
+    js << (first ? "" : ",") << json_string(name) << ":" << str(back);
     first = false;
   }
   js << "}}";

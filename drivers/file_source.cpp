@@ -11,6 +11,8 @@
 #include <opencv2/imgcodecs.hpp>
 #include <sstream>
 
+#include "drivers/json_text.hpp"
+
 namespace labelpose::drivers {
 
 namespace {
@@ -26,21 +28,6 @@ std::string expand_glob(const std::string& pattern, std::vector<std::string>& ou
   if (rc != 0 && rc != GLOB_NOMATCH) return "cannot read the directories of '" + pattern + "'";
   std::sort(out.begin(), out.end());
   return "";
-}
-
-std::string json_escape(const std::string& s) {
-  std::string out;
-  for (const char c : s) {
-    if (c == '"' || c == '\\') {
-      out += '\\';
-      out += c;
-    } else if (static_cast<unsigned char>(c) < 0x20) {
-      out += ' ';
-    } else {
-      out += c;
-    }
-  }
-  return out;
 }
 
 // cv::imread returns an empty Mat for most bad files but throws for some (a header whose size
@@ -198,10 +185,11 @@ SourceCounters FileSource::counters() const {
 
 std::string FileSource::settings_json() const {
   std::ostringstream out;
-  out << "{\"driver\":\"files\",\"left_glob\":\"" << json_escape(options_.left.glob)
-      << "\",\"right_glob\":\"" << json_escape(options_.right.glob) << "\",\"directory\":\""
-      << json_escape(options_.directory) << "\",\"loop\":" << (options_.loop ? "true" : "false")
-      << ",\"pairs\":" << pairs_.size() << "}";
+  out << "{\"driver\":\"files\",\"left_glob\":" << json_string(options_.left.glob)
+      << ",\"right_glob\":" << json_string(options_.right.glob)
+      << ",\"directory\":" << json_string(options_.directory)
+      << ",\"loop\":" << (options_.loop ? "true" : "false") << ",\"pairs\":" << pairs_.size()
+      << "}";
   return out.str();
 }
 

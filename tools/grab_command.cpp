@@ -8,6 +8,7 @@
 #include <string>
 
 #include "config/daemon_config.hpp"
+#include "drivers/json_text.hpp"
 #include "drivers/source_factory.hpp"
 #include "tools/commands.hpp"
 
@@ -22,19 +23,6 @@ void usage(std::FILE* out) {
                "  Grabs N pairs (default 1) through the `cameras:` section of the daemon's\n"
                "  config and writes DIR/NNNN_left.png, DIR/NNNN_right.png and DIR/NNNN.json\n"
                "  (frame ids, timestamps, camera settings read back from the devices).\n");
-}
-
-std::string json_escape(const std::string& s) {
-  std::string out;
-  for (const char c : s) {
-    if (c == '"' || c == '\\') {
-      out += '\\';
-      out += c;
-    } else if (static_cast<unsigned char>(c) >= 0x20) {
-      out += c;
-    }
-  }
-  return out;
 }
 
 std::string frame_json(const drivers::CameraFrame& f) {
@@ -136,10 +124,11 @@ int grab_command(const Args& args) {
       break;
     }
     std::fprintf(js,
-                 "{\"index\":%ld,\"sequence\":%llu,\"source\":\"%s\",\"grab_ms\":%.2f,"
+                 "{\"index\":%ld,\"sequence\":%llu,\"source\":%s,\"grab_ms\":%.2f,"
                  "\"left\":%s,\"right\":%s,\"settings\":%s}\n",
-                 k, static_cast<unsigned long long>(f.sequence), json_escape(f.source_name).c_str(),
-                 latency_ms, frame_json(f.left).c_str(), frame_json(f.right).c_str(),
+                 k, static_cast<unsigned long long>(f.sequence),
+                 drivers::json_string(f.source_name).c_str(), latency_ms,
+                 frame_json(f.left).c_str(), frame_json(f.right).c_str(),
                  source->settings_json().c_str());
     std::fclose(js);
     std::printf("%s  %s  (%dx%d, %.1f ms)\n", left.c_str(), right.c_str(), f.left.image.cols,
