@@ -4,9 +4,11 @@
 #include <fstream>
 
 #include "config/daemon_config.hpp"
+#include "config_error.hpp"
 
 using labelpose::config::load_config;
 using labelpose::config::parse_config;
+using labelpose::test::config_error_of;
 
 namespace {
 
@@ -16,11 +18,6 @@ const char* kFiles =
     "  driver: files\n"
     "  left:  {glob: \"data/sample/*/left.png\"}\n"
     "  right: {glob: \"data/sample/*/right.png\"}\n";
-
-std::string error_of(const std::string& text) {
-  auto r = parse_config(text, "labelposed.yaml");
-  return r.ok() ? "no error" : r.error();
-}
 
 }  // namespace
 
@@ -75,35 +72,35 @@ TEST_CASE("cameras.left/right go to the aravis options with driver: aravis", "[c
   CHECK(r->cameras.aravis.right.region.width == 640);
   CHECK(r->cameras.aravis.trigger == "hardware");
   // A files-driver key is unknown under the aravis driver, and the other way round.
-  CHECK(error_of("calibration: c\ncameras:\n  driver: aravis\n  loop: true\n")
+  CHECK(config_error_of("calibration: c\ncameras:\n  driver: aravis\n  loop: true\n")
             .find("labelposed.yaml:4:3: cameras.loop: unknown key (known: driver, left, right,") ==
         0);
-  CHECK(error_of(std::string(kFiles) + "  left: {id: x}\n").find("cameras.left.id: unknown key") !=
-        std::string::npos);
+  CHECK(config_error_of(std::string(kFiles) + "  left: {id: x}\n")
+            .find("cameras.left.id: unknown key") != std::string::npos);
 }
 
 TEST_CASE("the issue's two error examples come out as specified", "[config]") {
-  CHECK(error_of(std::string(kFiles) + "pipeline:\n"
-                                       "  matching:\n"
-                                       "    max_rotation_deg: abc\n") ==
+  CHECK(config_error_of(std::string(kFiles) + "pipeline:\n"
+                                              "  matching:\n"
+                                              "    max_rotation_deg: abc\n") ==
         "labelposed.yaml:8:23: pipeline.matching.max_rotation_deg: expected a number in (0, 180], "
         "got \"abc\"");
   CHECK(
-      error_of("calibration: c\ncameras:\n  driver: files\n  lefft: {glob: x}\n")
+      config_error_of("calibration: c\ncameras:\n  driver: files\n  lefft: {glob: x}\n")
           .find("labelposed.yaml:4:3: cameras.lefft: unknown key (known: driver, left, right, ") ==
       0);
 }
 
 TEST_CASE("cross-field rules of a module's validate() are reported", "[config]") {
-  const std::string e = error_of(std::string(kFiles) +
-                                 "pipeline:\n"
-                                 "  detection: {mser_min_area: 500, mser_max_area: 400}\n");
+  const std::string e = config_error_of(std::string(kFiles) +
+                                        "pipeline:\n"
+                                        "  detection: {mser_min_area: 500, mser_max_area: 400}\n");
   CHECK(e.find("labelposed.yaml:7:14: pipeline.detection.mser_max_area") == 0);
-  CHECK(error_of("calibration: c\ncameras: {driver: files, left: {glob: a}}\n")
+  CHECK(config_error_of("calibration: c\ncameras: {driver: files, left: {glob: a}}\n")
             .find("cameras.right.glob: missing") != std::string::npos);
-  CHECK(error_of(std::string(kFiles) + "output: {frame: robot}\n").find("output.robot_from_cam") !=
-        std::string::npos);
-  CHECK(error_of("cameras: {driver: files, left: {glob: a}, right: {glob: b}}\n")
+  CHECK(config_error_of(std::string(kFiles) + "output: {frame: robot}\n")
+            .find("output.robot_from_cam") != std::string::npos);
+  CHECK(config_error_of("cameras: {driver: files, left: {glob: a}, right: {glob: b}}\n")
             .find("calibration: missing") != std::string::npos);
 }
 
@@ -122,12 +119,12 @@ TEST_CASE("recipes overlay the top-level pipeline", "[config]") {
   CHECK(small->best_label == labelpose::BestLabelStrategy::highest);  // from the base
   CHECK(r->recipe_pipeline(0)->matching.ratio == Approx(0.9));
   CHECK(r->recipe_pipeline(3) == nullptr);
-  CHECK(error_of(std::string(kFiles) + "recipes: [{number: 1}, {number: 1}]\n")
+  CHECK(config_error_of(std::string(kFiles) + "recipes: [{number: 1}, {number: 1}]\n")
             .find("defined twice") != std::string::npos);
 }
 
 TEST_CASE("YAML syntax errors and missing files are one line with a position", "[config]") {
-  CHECK(error_of("calibration: [unclosed\n").find("labelposed.yaml:") == 0);
+  CHECK(config_error_of("calibration: [unclosed\n").find("labelposed.yaml:") == 0);
   const auto r = load_config("/nonexistent/labelposed.yaml");
   REQUIRE_FALSE(r.ok());
   CHECK(r.error().find("/nonexistent/labelposed.yaml") == 0);

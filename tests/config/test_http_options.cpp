@@ -5,18 +5,15 @@
 #include <fstream>
 
 #include "config/daemon_config.hpp"
+#include "config_error.hpp"
 
 using labelpose::config::load_config;
 using labelpose::config::parse_config;
+using labelpose::test::config_error_of;
 
 namespace {
 
 const char* kBase = "calibration: data/sample/calib.yaml\n";
-
-std::string error_of(const std::string& text) {
-  auto r = parse_config(text, "labelposed.yaml");
-  return r.ok() ? "no error" : r.error();
-}
 
 }  // namespace
 
@@ -48,13 +45,13 @@ TEST_CASE("http: every key is read", "[config]") {
 }
 
 TEST_CASE("http: bad values and unknown keys name file, line, column and key", "[config]") {
-  CHECK(error_of(std::string(kBase) + "http:\n  port: 70000\n") ==
+  CHECK(config_error_of(std::string(kBase) + "http:\n  port: 70000\n") ==
         "labelposed.yaml:3:9: http.port: expected an integer in [0, 65535], got \"70000\"");
-  CHECK(error_of(std::string(kBase) + "http:\n  allow_trigger: yes please\n")
+  CHECK(config_error_of(std::string(kBase) + "http:\n  allow_trigger: yes please\n")
             .rfind("labelposed.yaml:3:18: http.allow_trigger: ", 0) == 0);
-  const std::string unknown = error_of(std::string(kBase) + "http:\n  allow_triger: true\n");
+  const std::string unknown = config_error_of(std::string(kBase) + "http:\n  allow_triger: true\n");
   CHECK(unknown.rfind("labelposed.yaml:3:3: http.allow_triger: unknown key", 0) == 0);
-  CHECK(error_of(std::string(kBase) + "http:\n  listen: \"\"\n").find("http.listen") !=
+  CHECK(config_error_of(std::string(kBase) + "http:\n  listen: \"\"\n").find("http.listen") !=
         std::string::npos);
 }
 

@@ -68,7 +68,7 @@ Outer parse(const std::string& text) {
   return out;
 }
 
-std::string error_of(const std::string& text) {
+std::string mapping_error_of(const std::string& text) {
   try {
     parse(text);
   } catch (const ConfigError& e) {
@@ -102,39 +102,40 @@ TEST_CASE("absent keys keep their defaults", "[config]") {
 }
 
 TEST_CASE("a bad number names file, line, column, key, range and value", "[config]") {
-  CHECK(error_of("name: x\ninner:\n  max_rotation_deg: abc\n") ==
+  CHECK(mapping_error_of("name: x\ninner:\n  max_rotation_deg: abc\n") ==
         "t.yaml:3:21: inner.max_rotation_deg: expected a number in (0, 90], got \"abc\"");
-  CHECK(
-      error_of("inner: {max_rotation_deg: 0}\n").find("expected a number in (0, 90], got \"0\"") !=
-      std::string::npos);
-  CHECK(error_of("inner: {max_rotation_deg: 90}\n") == "no error");
+  CHECK(mapping_error_of("inner: {max_rotation_deg: 0}\n")
+            .find("expected a number in (0, 90], got \"0\"") != std::string::npos);
+  CHECK(mapping_error_of("inner: {max_rotation_deg: 90}\n") == "no error");
 }
 
 TEST_CASE("integers are checked against their range and the field's type", "[config]") {
-  CHECK(error_of("port: 70000\n") ==
+  CHECK(mapping_error_of("port: 70000\n") ==
         "t.yaml:1:7: port: expected an integer in [1, 65535], got \"70000\"");
-  CHECK(error_of("port: 0\n").find("expected an integer in [1, 65535]") != std::string::npos);
-  CHECK(error_of("port: 1.5\n").find("got \"1.5\"") != std::string::npos);
+  CHECK(mapping_error_of("port: 0\n").find("expected an integer in [1, 65535]") !=
+        std::string::npos);
+  CHECK(mapping_error_of("port: 1.5\n").find("got \"1.5\"") != std::string::npos);
 }
 
 TEST_CASE("unknown keys are errors that list the known ones", "[config]") {
-  CHECK(error_of("inner:\n  countt: 3\n") ==
+  CHECK(mapping_error_of("inner:\n  countt: 3\n") ==
         "t.yaml:2:3: inner.countt: unknown key (known: max_rotation_deg, count)");
-  CHECK(error_of("nme: x\n").find("t.yaml:1:1: nme: unknown key (known: name, enabled,") == 0);
+  CHECK(mapping_error_of("nme: x\n").find("t.yaml:1:1: nme: unknown key (known: name, enabled,") ==
+        0);
 }
 
 TEST_CASE("wrong shapes, booleans and enums are reported with what was expected", "[config]") {
-  CHECK(error_of("enabled: maybe\n") ==
+  CHECK(mapping_error_of("enabled: maybe\n") ==
         "t.yaml:1:10: enabled: expected true or false, got \"maybe\"");
-  CHECK(error_of("color: blue\n") ==
+  CHECK(mapping_error_of("color: blue\n") ==
         "t.yaml:1:8: color: expected one of red | green, got \"blue\"");
-  CHECK(error_of("inner: 5\n") == "t.yaml:1:8: inner: expected a map, got \"5\"");
-  CHECK(error_of("allow: 127.0.0.1\n").find("allow: expected a list") != std::string::npos);
-  CHECK(error_of("allow: [a, [b]]\n").find("allow[1]: expected a string, got a list") !=
+  CHECK(mapping_error_of("inner: 5\n") == "t.yaml:1:8: inner: expected a map, got \"5\"");
+  CHECK(mapping_error_of("allow: 127.0.0.1\n").find("allow: expected a list") != std::string::npos);
+  CHECK(mapping_error_of("allow: [a, [b]]\n").find("allow[1]: expected a string, got a list") !=
         std::string::npos);
 }
 
 TEST_CASE("a struct's own validate() is reported at its map", "[config]") {
-  CHECK(error_of("inner:\n  count: 11\n  max_rotation_deg: 60\n") ==
+  CHECK(mapping_error_of("inner:\n  count: 11\n  max_rotation_deg: 60\n") ==
         "t.yaml:2:3: inner: count and max_rotation_deg too large together");
 }

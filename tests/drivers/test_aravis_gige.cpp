@@ -8,9 +8,11 @@
 
 #include "drivers/aravis_source.hpp"
 #include "fake_cameras.hpp"
+#include "grab_ok.hpp"
 
 namespace ld = labelpose::drivers;
 namespace lt = labelpose::test;
+using labelpose::test::grab_ok;
 using namespace std::chrono_literals;
 
 namespace {
@@ -25,14 +27,6 @@ ld::AravisStereoOptions gige_options() {
   o.reconnect_min_ms = 100;
   o.reconnect_max_ms = 800;
   return o;
-}
-
-ld::StereoFrame grab_ok(ld::StereoSource& source, std::chrono::milliseconds timeout = 3000ms) {
-  auto r = source.grab(timeout);
-  if (auto* e = std::get_if<ld::GrabError>(&r)) {
-    FAIL("grab failed (" << ld::to_string(e->code) << "): " << e->message);
-  }
-  return std::get<ld::StereoFrame>(r);
 }
 
 std::uint32_t count_of(const cv::Mat& image) {

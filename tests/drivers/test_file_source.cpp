@@ -6,9 +6,11 @@
 
 #include "drivers/file_source.hpp"
 #include "drivers/source_factory.hpp"
+#include "grab_ok.hpp"
 #include "temp_dir.hpp"
 
 namespace ld = labelpose::drivers;
+using labelpose::test::grab_ok;
 using labelpose::test::TempDir;
 using namespace std::chrono_literals;
 
@@ -20,12 +22,6 @@ void write_image(const std::string& path, int value) {
 }
 
 int value_of(const cv::Mat& m) { return m.at<unsigned char>(0, 0); }
-
-ld::StereoFrame grab_ok(ld::StereoSource& source) {
-  auto r = source.grab(100ms);
-  if (auto* e = std::get_if<ld::GrabError>(&r)) FAIL("grab failed: " << e->message);
-  return std::get<ld::StereoFrame>(r);
-}
 
 // Scenes written out of order (c, a, b) so that delivery order proves sorting.
 ld::FileSourceOptions three_scenes(const TempDir& dir) {
@@ -51,7 +47,7 @@ TEST_CASE("files: pairs are sorted by name and paired by order") {
   REQUIRE(source.start().empty());
   REQUIRE(source.state() == ld::SourceState::kStreaming);
   for (int k = 1; k <= 3; ++k) {
-    const auto f = grab_ok(source);
+    const auto f = grab_ok(source, 100ms);
     CHECK(value_of(f.left.image) == 10 * k);
     CHECK(value_of(f.right.image) == 10 * k + 100);
     CHECK(f.sequence == static_cast<std::uint64_t>(k));
@@ -71,7 +67,7 @@ TEST_CASE("files: loop true starts again and loop false ends with end_of_data") 
     REQUIRE(source.start().empty());
     std::int64_t last_ts = 0;
     for (int k = 0; k < 7; ++k) {
-      const auto f = grab_ok(source);
+      const auto f = grab_ok(source, 100ms);
       CHECK(value_of(f.left.image) == 10 * (k % 3 + 1));
       CHECK(f.left.timestamp_ns > last_ts);  // synthetic time keeps running across loops
       last_ts = f.left.timestamp_ns;
@@ -82,7 +78,7 @@ TEST_CASE("files: loop true starts again and loop false ends with end_of_data") 
     ld::FileSource source(o);
     REQUIRE(source.open().empty());
     REQUIRE(source.start().empty());
-    for (int k = 0; k < 3; ++k) grab_ok(source);
+    for (int k = 0; k < 3; ++k) grab_ok(source, 100ms);
     auto r = source.grab(100ms);
     REQUIRE(std::holds_alternative<ld::GrabError>(r));
     CHECK(std::get<ld::GrabError>(r).code == ld::GrabErrorCode::kEndOfData);
@@ -111,12 +107,12 @@ TEST_CASE("files: an unreadable image fails that grab with io naming the file") 
   ld::FileSource source(o);
   REQUIRE(source.open().empty());
   REQUIRE(source.start().empty());
-  grab_ok(source);  // a
+  grab_ok(source, 100ms);  // a
   auto r = source.grab(100ms);
   REQUIRE(std::holds_alternative<ld::GrabError>(r));
   CHECK(std::get<ld::GrabError>(r).code == ld::GrabErrorCode::kIo);
   CHECK_THAT(std::get<ld::GrabError>(r).message, Catch::Contains("b/left.png"));
-  CHECK(value_of(grab_ok(source).left.image) == 30);  // the source goes on with c
+  CHECK(value_of(grab_ok(source, 100ms).left.image) == 30);  // the source goes on with c
 }
 
 TEST_CASE("files: grab before start is not_streaming and options name the bad key") {
@@ -157,7 +153,7 @@ TEST_CASE("files: a directory of recorded pairs (grab's output layout)") {
   REQUIRE(source->open().empty());
   REQUIRE(source->start().empty());
   for (int k = 0; k < 4; ++k) {
-    const auto f = grab_ok(*source);
+    const auto f = grab_ok(*source, 100ms);
     CHECK(f.left.image.type() == CV_8UC3);
     CHECK(f.left.image.at<cv::Vec3b>(0, 0)[0] == 40 + k);
     CHECK(f.right.image.at<cv::Vec3b>(0, 0)[2] == 140 + k);
@@ -175,15 +171,15 @@ TEST_CASE("files: injected loss after N pairs then reconnect") {
   ld::FileSource source(o);
   REQUIRE(source.open().empty());
   REQUIRE(source.start().empty());
-  grab_ok(source);
-  grab_ok(source);
+  grab_ok(source, 100ms);
+  grab_ok(source, 100ms);
   for (int k = 0; k < 2; ++k) {
     auto r = source.grab(10ms);
     REQUIRE(std::holds_alternative<ld::GrabError>(r));
     CHECK(std::get<ld::GrabError>(r).code == ld::GrabErrorCode::kCameraLost);
     CHECK(source.state() == ld::SourceState::kLost);
   }
-  grab_ok(source);
+  grab_ok(source, 100ms);
   CHECK(source.state() == ld::SourceState::kStreaming);
   CHECK(source.counters().reconnects == 1);
 }
@@ -195,14 +191,14 @@ TEST_CASE("files: lost while the flag file exists") {
   ld::FileSource source(o);
   REQUIRE(source.open().empty());
   REQUIRE(source.start().empty());
-  grab_ok(source);
+  grab_ok(source, 100ms);
   std::ofstream(o.lost_flag_file) << "";
   auto r = source.grab(10ms);
   REQUIRE(std::holds_alternative<ld::GrabError>(r));
   CHECK(std::get<ld::GrabError>(r).code == ld::GrabErrorCode::kCameraLost);
   CHECK(source.state() == ld::SourceState::kLost);
   std::filesystem::remove(o.lost_flag_file);
-  grab_ok(source);
+  grab_ok(source, 100ms);
   CHECK(source.state() == ld::SourceState::kStreaming);
   CHECK(source.counters().reconnects == 1);
 }

@@ -19,6 +19,11 @@
 
 namespace labelpose::itest {
 
+/// Command codes as a PLC writes them (the register map's contract, spelled as numbers on purpose).
+inline constexpr std::uint16_t kLocate = 1, kSelect = 2, kReset = 3, kRecipe = 4;
+/// A status as the number the PLC reads.
+inline std::uint16_t code(protocol::PlcStatus s) { return static_cast<std::uint16_t>(s); }
+
 /// A fresh directory under /tmp, removed with everything in it at the end of the test.
 class TempDir {
  public:

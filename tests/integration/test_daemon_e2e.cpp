@@ -27,9 +27,6 @@ using std::chrono::seconds;
 
 namespace {
 
-constexpr std::uint16_t kLocate = 1, kSelect = 2, kReset = 3, kRecipe = 4;
-std::uint16_t code(PlcStatus s) { return static_cast<std::uint16_t>(s); }
-
 // The published pose must be one of the truth labels (centroid, normal, long axis).
 void check_against_truth(const PlcView& v, const std::vector<labelpose::testing::TruthLabel>& t) {
   const auto [index, distance_mm] = nearest_truth(t, v.centroid_mm);

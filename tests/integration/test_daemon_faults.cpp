@@ -34,9 +34,6 @@ using std::chrono::seconds;
 
 namespace {
 
-constexpr std::uint16_t kLocate = 1, kSelect = 2;
-std::uint16_t code(PlcStatus s) { return static_cast<std::uint16_t>(s); }
-
 // Every id in `ids` exactly once in the journal, and nothing else.
 void check_journal_has_each_once(const std::string& path, const std::map<int, std::string>& ids) {
   REQUIRE(wait_for([&] { return journal_lines(path).size() >= ids.size(); }));

@@ -25,9 +25,6 @@ using std::chrono::seconds;
 
 namespace {
 
-constexpr std::uint16_t kLocate = 1, kSelect = 2, kReset = 3, kRecipe = 4;
-std::uint16_t code(PlcStatus s) { return static_cast<std::uint16_t>(s); }
-
 std::string read_file(const std::string& path) {
   std::ifstream in(path);
   return std::string(std::istreambuf_iterator<char>(in), {});

@@ -32,8 +32,6 @@ using std::chrono::seconds;
 
 namespace {
 
-constexpr std::uint16_t kLocate = 1, kSelect = 2;
-
 // The daemon logs "http: status page on http://ADDR:PORT/" once it listens.
 int http_port_of(const DaemonProcess& daemon) {
   const std::string needle = "http: status page on http://127.0.0.1:";

@@ -8,17 +8,12 @@
 #include <opencv2/calib3d.hpp>
 
 #include "pipeline/rigid_transform.hpp"
+#include "tests/support/rigid_transforms.hpp"
 
 using labelpose::RigidTransform;
+using labelpose::test::rigid_transform;
 
 namespace {
-
-RigidTransform make(const cv::Vec3d& rvec, const cv::Vec3d& t) {
-  RigidTransform x;
-  cv::Rodrigues(rvec, x.R);
-  x.t_mm = t;
-  return x;
-}
 
 std::filesystem::path temp_dir() {
   auto d =
@@ -30,8 +25,8 @@ std::filesystem::path temp_dir() {
 }  // namespace
 
 TEST_CASE("rigid transforms compose, invert and apply as x_in_b = R x_in_a + t") {
-  const auto b_from_a = make({0.1, -0.2, 0.3}, {10, 20, 30});
-  const auto c_from_b = make({-0.5, 0.4, 0.05}, {-100, 5, 2});
+  const auto b_from_a = rigid_transform({0.1, -0.2, 0.3}, {10, 20, 30});
+  const auto c_from_b = rigid_transform({-0.5, 0.4, 0.05}, {-100, 5, 2});
   const cv::Vec3d x_in_a(1, 2, 3);
   const auto c_from_a = labelpose::compose(c_from_b, b_from_a);
   CHECK(cv::norm(c_from_a.apply(x_in_a) - c_from_b.apply(b_from_a.apply(x_in_a))) < 1e-12);
@@ -39,13 +34,13 @@ TEST_CASE("rigid transforms compose, invert and apply as x_in_b = R x_in_a + t")
   const cv::Vec4d h = b_from_a.matrix() * cv::Vec4d(1, 2, 3, 1);
   CHECK(cv::norm(cv::Vec3d(h[0], h[1], h[2]) - b_from_a.apply(x_in_a)) < 1e-12);
   CHECK(labelpose::rotation_difference_deg(b_from_a.R, b_from_a.R) == Approx(0).margin(1e-9));
-  CHECK(labelpose::rotation_difference_deg(cv::Matx33d::eye(), make({0, 0, 0.01}, {}).R) ==
-        Approx(0.01 * 180 / CV_PI));
+  CHECK(labelpose::rotation_difference_deg(
+            cv::Matx33d::eye(), rigid_transform({0, 0, 0.01}, {}).R) == Approx(0.01 * 180 / CV_PI));
 }
 
 TEST_CASE("robot_from_cam file round-trips and refuses bad content") {
   const auto dir = temp_dir();
-  const auto robot_from_cam = make({2.5, 0.3, -0.4}, {812.5, -120.25, 1430});
+  const auto robot_from_cam = rigid_transform({2.5, 0.3, -0.4}, {812.5, -120.25, 1430});
   labelpose::HandEyeReport report;
   report.poses_used = 12;
   report.residual_translation_rms_mm = 0.4;

@@ -5,21 +5,17 @@
 #include <random>
 
 #include "pipeline/hand_eye.hpp"
+#include "tests/support/rigid_transforms.hpp"
 
 using labelpose::RigidTransform;
+using labelpose::test::rigid_transform;
 
 namespace {
 
-RigidTransform make(const cv::Vec3d& rvec, const cv::Vec3d& t) {
-  RigidTransform x;
-  cv::Rodrigues(rvec, x.R);
-  x.t_mm = t;
-  return x;
-}
-
 struct Rig {
-  RigidTransform robot_from_cam = make({3.0, 0.2, -0.1}, {650, -40, 1450});  // looking down
-  RigidTransform flange_from_board = make({0.05, -0.1, 0.3}, {-60, -40, 25});
+  RigidTransform robot_from_cam =
+      rigid_transform({3.0, 0.2, -0.1}, {650, -40, 1450});  // looking down
+  RigidTransform flange_from_board = rigid_transform({0.05, -0.1, 0.3}, {-60, -40, 25});
 };
 
 // Boards 700..1100 mm in front of the camera, tilted up to ~35 deg; the robot pose follows.
@@ -30,14 +26,16 @@ std::vector<labelpose::HandEyeObservation> observe(const Rig& rig, int n, double
   std::uniform_real_distribution<double> u(-1, 1);
   std::normal_distribution<double> g(0, 1);
   auto jitter = [&](const RigidTransform& t, double mm, double deg) {
-    const auto d = make(cv::Vec3d(g(rng), g(rng), g(rng)) * (deg * CV_PI / 180 / std::sqrt(3.0)),
+    const auto d =
+        rigid_transform(cv::Vec3d(g(rng), g(rng), g(rng)) * (deg * CV_PI / 180 / std::sqrt(3.0)),
                         cv::Vec3d(g(rng), g(rng), g(rng)) * (mm / std::sqrt(3.0)));
     return labelpose::compose(d, t);
   };
   std::vector<labelpose::HandEyeObservation> obs;
   for (int i = 0; i < n; ++i) {
-    const auto cam_from_board = make(cv::Vec3d(CV_PI + u(rng) * 0.6, u(rng) * 0.6, u(rng) * 1.0),
-                                     {u(rng) * 150, u(rng) * 100, 900 + u(rng) * 200});
+    const auto cam_from_board =
+        rigid_transform(cv::Vec3d(CV_PI + u(rng) * 0.6, u(rng) * 0.6, u(rng) * 1.0),
+                        {u(rng) * 150, u(rng) * 100, 900 + u(rng) * 200});
     labelpose::HandEyeObservation o;
     o.name = "pose" + std::to_string(i);
     o.robot_from_flange = labelpose::compose(labelpose::compose(rig.robot_from_cam, cam_from_board),

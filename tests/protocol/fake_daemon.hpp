@@ -19,6 +19,14 @@
 
 namespace labelpose::protocol::test {
 
+/// A server on 127.0.0.1 at an ephemeral port: tests running in parallel never collide.
+inline ModbusOptions loopback_options() {
+  ModbusOptions o;
+  o.listen = "127.0.0.1";
+  o.port = 0;
+  return o;
+}
+
 /// A label with distinct, recognisable numbers: centroid (index*100+1, +2, +3), identity axes
 /// except a 90 deg turn about z for odd indices.
 inline LabelPose make_label(int index) {

@@ -15,13 +15,6 @@ using test::FakeDaemon;
 
 namespace {
 
-ModbusOptions local_options() {
-  ModbusOptions o;
-  o.listen = "127.0.0.1";
-  o.port = 0;
-  return o;
-}
-
 /// FakeDaemon that also keeps what on_answered reported.
 class RecordingDaemon : public FakeDaemon {
  public:
@@ -51,7 +44,7 @@ TEST_CASE("server: every request answered by the server is reported once, an acc
           "[protocol]") {
   RecordingDaemon daemon;
   daemon.add_recipe(3);
-  PlcServer server(local_options(), daemon);
+  PlcServer server(protocol::test::loopback_options(), daemon);
   REQUIRE(server.start());
   daemon.run_auto(server, 2);
   Client plc(server.bound_port());
@@ -91,7 +84,7 @@ TEST_CASE("server: every request answered by the server is reported once, an acc
 TEST_CASE("server: BUSY and the sticky CAMERA_ERROR are reported as answered by the server",
           "[protocol]") {
   RecordingDaemon daemon;
-  PlcServer server(local_options(), daemon);
+  PlcServer server(protocol::test::loopback_options(), daemon);
   REQUIRE(server.start());
   Client plc(server.bound_port());
   REQUIRE(plc.write(0, {kLocate, 0, 1}) == 0);
@@ -115,7 +108,7 @@ TEST_CASE("server: BUSY and the sticky CAMERA_ERROR are reported as answered by 
 
 TEST_CASE("server: reconfigure keeps the register image and re-encodes it", "[protocol]") {
   FakeDaemon daemon;
-  PlcServer server(local_options(), daemon);
+  PlcServer server(protocol::test::loopback_options(), daemon);
   REQUIRE(server.start());
   daemon.run_auto(server, 2);
   Client plc(server.bound_port());
@@ -127,7 +120,7 @@ TEST_CASE("server: reconfigure keeps the register image and re-encodes it", "[pr
   CHECK(f32(big, reg::kEuler, WordOrder::kBig) == Approx(90).margin(1e-3));  // KUKA A
 
   SECTION("word order and rotation convention") {
-    auto o = local_options();
+    auto o = protocol::test::loopback_options();
     o.word_order = WordOrder::kLittle;
     o.rotation = RotationConvention::kFanucWPR;
     REQUIRE(server.reconfigure(o));
@@ -151,7 +144,7 @@ TEST_CASE("server: reconfigure keeps the register image and re-encodes it", "[pr
 
   SECTION("a new port: the old one is closed, the image is the same on the new one") {
     const int old_port = server.bound_port();
-    auto o = local_options();
+    auto o = protocol::test::loopback_options();
     o.listen = "::";  // dual-stack: IPv4 clients reach it
     REQUIRE(server.reconfigure(o));
     CHECK(server.bound_port() != old_port);
@@ -166,14 +159,14 @@ TEST_CASE("server: reconfigure keeps the register image and re-encodes it", "[pr
   }
 
   SECTION("an allowlist without us closes the connection, refused options change nothing") {
-    auto bad = local_options();
+    auto bad = protocol::test::loopback_options();
     bad.port = 70000;
     CHECK_FALSE(server.reconfigure(bad));
-    bad = local_options();
+    bad = protocol::test::loopback_options();
     bad.allow = {"10.0.0.5/8"};  // bits outside the mask
     CHECK_FALSE(server.reconfigure(bad));
     CHECK(plc.read(100, 1).size() == 1);
-    auto o = local_options();
+    auto o = protocol::test::loopback_options();
     o.allow = {"10.1.2.3"};
     REQUIRE(server.reconfigure(o));
     CHECK(plc.read(100, 1).empty());

@@ -20,13 +20,6 @@ using test::FakeDaemon;
 
 namespace {
 
-ModbusOptions local_options() {
-  ModbusOptions o;
-  o.listen = "127.0.0.1";
-  o.port = 0;  // ephemeral: tests running in parallel never collide
-  return o;
-}
-
 float f32(const std::vector<std::uint16_t>& block100, std::uint16_t address) {
   return decode_f32(&block100[address - 100], WordOrder::kBig);
 }
@@ -74,7 +67,7 @@ bool eventually(Pred pred, int timeout_ms = 10000) {
 
 TEST_CASE("server: LOCATE, SELECT, BAD_INDEX, BAD_COMMAND over libmodbus", "[protocol][net]") {
   FakeDaemon daemon;
-  PlcServer server(local_options(), daemon);
+  PlcServer server(protocol::test::loopback_options(), daemon);
   REQUIRE(server.start().ok());
   REQUIRE(server.bound_port() > 0);
   daemon.run_auto(server, 3);
@@ -124,7 +117,7 @@ TEST_CASE("server: LOCATE, SELECT, BAD_INDEX, BAD_COMMAND over libmodbus", "[pro
 
 TEST_CASE("server: heartbeat counts seconds", "[protocol][net]") {
   FakeDaemon daemon;
-  PlcServer server(local_options(), daemon);
+  PlcServer server(protocol::test::loopback_options(), daemon);
   REQUIRE(server.start().ok());
   Client hmi(server.bound_port());
   REQUIRE(hmi.connected());
@@ -142,7 +135,7 @@ TEST_CASE("server: heartbeat counts seconds", "[protocol][net]") {
 TEST_CASE("server: 20 clients at once, readers never see a result under the wrong done_id",
           "[protocol][net]") {
   FakeDaemon daemon;
-  auto options = local_options();
+  auto options = protocol::test::loopback_options();
   options.max_clients = 24;
   PlcServer server(options, daemon);
   REQUIRE(server.start().ok());
@@ -196,7 +189,7 @@ TEST_CASE("server: 20 clients at once, readers never see a result under the wron
 
 TEST_CASE("server: max_clients refuses one more", "[protocol][net]") {
   FakeDaemon daemon;
-  auto options = local_options();
+  auto options = protocol::test::loopback_options();
   options.max_clients = 2;
   PlcServer server(options, daemon);
   REQUIRE(server.start().ok());
@@ -211,7 +204,7 @@ TEST_CASE("server: max_clients refuses one more", "[protocol][net]") {
 
 TEST_CASE("server: idle clients time out, busy ones stay", "[protocol][net]") {
   FakeDaemon daemon;
-  auto options = local_options();
+  auto options = protocol::test::loopback_options();
   options.idle_timeout_s = 1;
   PlcServer server(options, daemon);
   REQUIRE(server.start().ok());
@@ -230,7 +223,7 @@ TEST_CASE("server: idle clients time out, busy ones stay", "[protocol][net]") {
 TEST_CASE("server: IP allowlist and read-only clients", "[protocol][net]") {
   FakeDaemon daemon;
   SECTION("a peer not on the list is closed at once") {
-    auto options = local_options();
+    auto options = protocol::test::loopback_options();
     options.allow = {"10.9.9.9"};
     PlcServer server(options, daemon);
     REQUIRE(server.start().ok());
@@ -240,7 +233,7 @@ TEST_CASE("server: IP allowlist and read-only clients", "[protocol][net]") {
     CHECK(server.counters().requests == 0);
   }
   SECTION("a CIDR block admits the peer") {
-    auto options = local_options();
+    auto options = protocol::test::loopback_options();
     options.allow = {"127.0.0.0/8"};
     PlcServer server(options, daemon);
     REQUIRE(server.start().ok());
@@ -249,7 +242,7 @@ TEST_CASE("server: IP allowlist and read-only clients", "[protocol][net]") {
     CHECK(insider.write(0, {5, 0, 1}) == 0);
   }
   SECTION("a read-only peer reads, its writes are refused with exception 01") {
-    auto options = local_options();
+    auto options = protocol::test::loopback_options();
     options.allow = {"10.9.9.9"};
     options.readonly_allow = {"127.0.0.1"};
     PlcServer server(options, daemon);
@@ -266,7 +259,7 @@ TEST_CASE("server: IP allowlist and read-only clients", "[protocol][net]") {
 
 TEST_CASE("server: a malformed frame closes only that connection", "[protocol][net]") {
   FakeDaemon daemon;
-  auto options = local_options();
+  auto options = protocol::test::loopback_options();
   options.idle_timeout_s = 2;
   PlcServer server(options, daemon);
   REQUIRE(server.start().ok());
@@ -310,7 +303,7 @@ TEST_CASE("server: a malformed frame closes only that connection", "[protocol][n
 
 TEST_CASE("server: camera error is immediate and sticky until cleared", "[protocol][net]") {
   FakeDaemon daemon;
-  PlcServer server(local_options(), daemon);
+  PlcServer server(protocol::test::loopback_options(), daemon);
   REQUIRE(server.start().ok());
   daemon.run_auto(server, 1);
   Client plc(server.bound_port());
@@ -333,15 +326,15 @@ TEST_CASE("server: camera error is immediate and sticky until cleared", "[protoc
 
 TEST_CASE("server: a busy port is reported with its address", "[protocol][net]") {
   FakeDaemon daemon;
-  PlcServer first(local_options(), daemon);
+  PlcServer first(protocol::test::loopback_options(), daemon);
   REQUIRE(first.start().ok());
-  auto options = local_options();
+  auto options = protocol::test::loopback_options();
   options.port = first.bound_port();
   PlcServer second(options, daemon);
   const auto st = second.start();
   REQUIRE_FALSE(st.ok());
   CHECK(st.error().find(std::to_string(first.bound_port())) != std::string::npos);
-  auto invalid = local_options();
+  auto invalid = protocol::test::loopback_options();
   invalid.port = -3;
   PlcServer third(invalid, daemon);
   CHECK_FALSE(third.start().ok());
@@ -349,7 +342,7 @@ TEST_CASE("server: a busy port is reported with its address", "[protocol][net]")
 
 TEST_CASE("server: stop is idempotent and posts after stop are harmless", "[protocol][net]") {
   FakeDaemon daemon;
-  PlcServer server(local_options(), daemon);
+  PlcServer server(protocol::test::loopback_options(), daemon);
   server.set_recipe(3);  // before start: applied once the thread runs
   REQUIRE(server.start().ok());
   Client hmi(server.bound_port());
