@@ -16,6 +16,14 @@ set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 set(CMAKE_LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
 set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
 
+# Unity builds by default: CMake compiles each 16 files of a target as one, so OpenCV's, Catch2's
+# and nlohmann-json's headers are parsed, and their templates instantiated, once per batch. The
+# whole tree built in 212 s instead of 323 s here (docs/reliability.md, "CI time"). Each file still
+# compiles alone with -DCMAKE_UNITY_BUILD=OFF, which CI's clang fuzz build uses to catch a file
+# that leans on another's includes.
+set(CMAKE_UNITY_BUILD ON CACHE BOOL "Compile the files of a target in batches (unity build)")
+set(CMAKE_UNITY_BUILD_BATCH_SIZE 16 CACHE STRING "Files per unity batch")
+
 option(LABELPOSE_WERROR "Treat compiler warnings as errors (on in CI)" OFF)
 set(LABELPOSE_SANITIZE "" CACHE STRING "Sanitizer build: '' | address | thread")
 option(LABELPOSE_BUILD_TESTS "Build the test suite" ON)

@@ -15,6 +15,13 @@ endif()
 if(NOT LABELPOSE_SANITIZE STREQUAL "" AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
   target_compile_options(labelpose_build_options INTERFACE -Wno-error=maybe-uninitialized)
 endif()
+# Unity builds (CI's sanitizer and fuzz trees, -DCMAKE_UNITY_BUILD=ON) compile several of a
+# target's files as one: GCC then sees each file as an included header and warns that a class
+# holding a member of an anonymous-namespace type has internal linkage, which is only true of
+# headers. The warning is off in those builds; the plain build compiles every file alone.
+if(CMAKE_UNITY_BUILD AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  target_compile_options(labelpose_build_options INTERFACE -Wno-subobject-linkage)
+endif()
 # Sanitizer builds compile with -O1 -g1 (after the build type's -O2 -g, so these win) unless the
 # build type is Debug: -g1 keeps the line tables the sanitizers' stack traces need (file:line of
 # every frame) and drops the variable and type info only a debugger uses. Measured on five of our
@@ -30,7 +37,9 @@ if(LABELPOSE_SANITIZE STREQUAL "address")
   target_compile_options(labelpose_build_options INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   target_link_options(labelpose_build_options INTERFACE -fsanitize=address,undefined)
 elseif(LABELPOSE_SANITIZE STREQUAL "thread")
-  target_compile_options(labelpose_build_options INTERFACE -fsanitize=thread -fno-omit-frame-pointer)
+  # Targets named in LABELPOSE_TSAN_UNINSTRUMENTED compile without TSan, as OpenCV does; see there.
+  target_compile_options(labelpose_build_options INTERFACE
+    $<$<NOT:$<BOOL:$<TARGET_PROPERTY:LABELPOSE_NO_TSAN>>>:-fsanitize=thread> -fno-omit-frame-pointer)
   target_link_options(labelpose_build_options INTERFACE -fsanitize=thread)
 elseif(NOT LABELPOSE_SANITIZE STREQUAL "")
   message(FATAL_ERROR "LABELPOSE_SANITIZE must be '', 'address' or 'thread', not '${LABELPOSE_SANITIZE}'")
@@ -50,9 +59,24 @@ if(LABELPOSE_FUZZ)
   target_link_options(labelpose_build_options INTERFACE -fsanitize=address,undefined)
 endif()
 
+# TSan builds: the libraries named here compile without TSan instrumentation, like OpenCV. Under
+# TSan the pipeline has no threads of its own (OpenCV runs serially, cmake/tsan_serial_opencv.cpp),
+# so TSan has nothing to find inside it, but instrumenting its pixel loops made a LOCATE 6-7x
+# slower and the integration tests too slow for CI. The daemon's threads (server, drivers,
+# protocol, config, tools and the tests) stay instrumented, and so does every hand-over of a frame
+# or a result between them; what TSan cannot see is a race whose both sides are inside these
+# libraries, and they run on one thread. The scene renderer of the tests is the other pixel loop.
+set(LABELPOSE_TSAN_UNINSTRUMENTED "labelpose_pipeline;labelpose_test_support" CACHE STRING
+    "TSan builds: targets compiled without TSan instrumentation (one thread each under TSan)")
+
 # Third-party headers are included as SYSTEM so their warnings never fail our -Werror build.
 function(labelpose_set_options target)
   target_link_libraries(${target} PRIVATE labelpose_build_options)
+  set(tsan_off FALSE)
+  if(LABELPOSE_SANITIZE STREQUAL "thread" AND target IN_LIST LABELPOSE_TSAN_UNINSTRUMENTED)
+    set_target_properties(${target} PROPERTIES LABELPOSE_NO_TSAN ON)
+    set(tsan_off TRUE)
+  endif()
   # TSan builds: every program runs OpenCV serially (cmake/tsan_serial_opencv.cpp says why).
   get_target_property(type ${target} TYPE)
   if(LABELPOSE_SANITIZE STREQUAL "thread" AND type STREQUAL "EXECUTABLE")
@@ -61,7 +85,8 @@ function(labelpose_set_options target)
     target_link_libraries(${target} PRIVATE opencv_core)
   endif()
   # The shared precompiled headers (cmake/LabelposePch.cmake), unless the target has its own.
-  if(TARGET labelpose_pch)
+  # (Not for uninstrumented targets: GCC refuses a PCH built with other sanitizer flags.)
+  if(TARGET labelpose_pch AND NOT tsan_off)
     get_target_property(reuse ${target} PRECOMPILE_HEADERS_REUSE_FROM)
     if(NOT reuse)
       target_precompile_headers(${target} REUSE_FROM labelpose_pch)

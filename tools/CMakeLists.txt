@@ -6,3 +6,6 @@ add_executable(labelpose ${CMAKE_CURRENT_SOURCE_DIR}/labelpose_main.cpp)
 target_link_libraries(labelpose PRIVATE labelpose_tools)
 labelpose_set_options(labelpose)
 install(TARGETS labelpose RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+# Each subcommand's file has its own usage text and error helper under the same names, so the
+# commands are never compiled as one unity file (CI's sanitizer trees use unity builds).
+set_target_properties(labelpose_tools PROPERTIES UNITY_BUILD OFF)
