@@ -3,7 +3,7 @@
 # Installs the Debian 12 packages labelpose needs to build, test and run (needs root or sudo).
 set -euo pipefail
 packages=(
-  g++ cmake pkg-config clang-format clang-tidy clang libclang-rt-14-dev
+  g++ cmake ninja-build pkg-config clang-format clang-tidy clang libclang-rt-14-dev
   libopencv-dev libeigen3-dev libaravis-dev aravis-tools libusb-1.0-0-dev
   libmodbus-dev libspdlog-dev libyaml-cpp-dev libsystemd-dev catch2 libcpp-httplib-dev nlohmann-json3-dev
   mbpoll python3-pymodbus iproute2 systemd

@@ -9,6 +9,10 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 ./tools/install-deps.sh
 dir=${LABELPOSE_BUILD_DIR:-build}
+# Ninja for a new build tree: it compiles a program's files while the libraries it links are still
+# being built, which the unity batches need to keep both cores busy (docs/reliability.md, "CI
+# time"). An existing tree keeps the generator it was made with.
+export CMAKE_GENERATOR=${CMAKE_GENERATOR:-Ninja}
 # shellcheck disable=SC2086
 cmake -S . -B "$dir" -DCMAKE_BUILD_TYPE=RelWithDebInfo ${LABELPOSE_CMAKE_ARGS:-}
 cmake --build "$dir" -j2
