@@ -110,11 +110,16 @@ ctest_row() {
 
 if [ "$only" != fuzz ]; then
   if [ -n "$asan" ]; then
-    ctest_row "ASan+UBSan, whole suite" "every ctest test, daemon and CLI built with the sanitizers" "$asan"
+    # As .ci/run: the load test runs under TSan only (bench_load is not built in its ASan tree).
+    ASAN_OPTIONS=detect_leaks=0:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
+      ctest_row "ASan+UBSan, whole suite" "every ctest test but the load test, daemon and CLI built with the sanitizers" \
+      "$asan" -E '^reliability:'
   fi
   if [ -n "$tsan" ]; then
+    # As .ci/run: not the pipeline's tests (single-threaded under TSan, pipeline uninstrumented).
     TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1:suppressions=$PWD/tests/tsan.supp" \
-      ctest_row "TSan, whole suite" "every ctest test, daemon and CLI built with TSan" "$tsan"
+      ctest_row "TSan, whole suite" "every ctest test but the pipeline's, load test included, daemon and CLI built with TSan" \
+      "$tsan" -E '^(pipeline:|labelpose_tests_pipeline_NOT_BUILT-)'
   fi
   if [ -d "$build" ]; then
     ctest_row "security: network" "bind address, allowlist, read-only HMI, max_clients, idle and half-frame timeouts, random frames" \
