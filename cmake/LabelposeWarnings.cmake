@@ -15,10 +15,10 @@ endif()
 if(NOT LABELPOSE_SANITIZE STREQUAL "" AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
   target_compile_options(labelpose_build_options INTERFACE -Wno-error=maybe-uninitialized)
 endif()
-# Unity builds (CI's sanitizer and fuzz trees, -DCMAKE_UNITY_BUILD=ON) compile several of a
-# target's files as one: GCC then sees each file as an included header and warns that a class
-# holding a member of an anonymous-namespace type has internal linkage, which is only true of
-# headers. The warning is off in those builds; the plain build compiles every file alone.
+# Unity builds (the default, CMakeLists.txt) compile several of a target's files as one: GCC then
+# sees each file as an included header and warns that a class holding a member of an
+# anonymous-namespace type has internal linkage, which is only true of headers. The warning is off
+# in those builds; -DCMAKE_UNITY_BUILD=OFF compiles every file alone, with it.
 if(CMAKE_UNITY_BUILD AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
   target_compile_options(labelpose_build_options INTERFACE -Wno-subobject-linkage)
 endif()
