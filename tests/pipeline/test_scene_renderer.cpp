@@ -326,6 +326,7 @@ TEST_CASE("scene score: truth scores perfectly, misses and occluded detections a
     CHECK(e.centroid_mm < 1e-9);
     CHECK(e.normal_deg < 1e-6);
     CHECK(e.in_plane_deg < 1e-6);
+    CHECK(e.size_error < 1e-9);
   }
 
   // Shift one detection by 2 mm, flip another's long axis (no error: axis sign is free), add an
@@ -333,6 +334,7 @@ TEST_CASE("scene score: truth scores perfectly, misses and occluded detections a
   PipelineResult r = perfect;
   r.labels[0].centroid_mm += cv::Vec3d(2, 0, 0);
   r.labels[1].x_axis = -r.labels[1].x_axis;
+  r.labels[1].long_side_mm *= 1.5;  // the outline of its box, say: still matched by centroid
   r.labels.push_back(r.labels[2]);
   for (const auto& t : scene.labels)
     if (!t.fully_visible) {
@@ -344,6 +346,8 @@ TEST_CASE("scene score: truth scores perfectly, misses and occluded detections a
   CHECK(s.false_positives == 2);
   CHECK(s.errors[0].centroid_mm == Approx(2.0));
   CHECK(s.errors[1].in_plane_deg < 1e-6);
+  CHECK(s.errors[1].size_error == Approx(0.5));
+  CHECK(s.errors[0].size_error < 1e-9);
 
   // A detection rotated 10 degrees in plane and tilted 5 degrees.
   PipelineResult one;

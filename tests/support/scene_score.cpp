@@ -50,6 +50,8 @@ SceneScore score_scene(const Scene& scene, const PipelineResult& result) {
     const cv::Vec3d x_in_plane = est.x_axis - est.x_axis.dot(truth.z_axis) * truth.z_axis;
     const double a = cv::norm(x_in_plane) > 1e-12 ? angle_deg(x_in_plane, truth.x_axis) : 90.0;
     e.in_plane_deg = std::min(a, 180.0 - a);
+    e.size_error = std::max(std::abs(est.long_side_mm / truth.long_side_mm - 1.0),
+                            std::abs(est.short_side_mm / truth.short_side_mm - 1.0));
     score.errors.push_back(e);
   }
   if (result.best >= 0 && result.best < static_cast<int>(result.labels.size()))
