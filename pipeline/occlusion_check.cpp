@@ -1,0 +1,185 @@
+// SPDX-License-Identifier: Apache-2.0
+#include "pipeline/occlusion_check.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/imgproc.hpp>
+#include <vector>
+
+namespace labelpose {
+namespace {
+
+// Both images are smoothed this much first (px): it takes the edge of print out of a sub-pixel
+// registration error and most of a blur difference between the cameras.
+constexpr double kSmoothSigmaPx = 1.0;
+constexpr int kPadPx = 4;
+// Fewer pixels seen by both cameras than this, and the check says nothing.
+constexpr int kMinPixels = 64;
+// Pixels this bright in either image are left out: a specular highlight differs between the
+// cameras without anything in front of the label.
+constexpr float kClippedGrey = 250;
+
+double median_of(std::vector<double>& v) {
+  if (v.empty()) return 0;
+  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+  return v[v.size() / 2];
+}
+
+}  // namespace
+
+OcclusionCheck check_occlusion(const cv::Mat& left_gray, const cv::Mat& right_gray,
+                               const StereoCalibration& calib,
+                               const std::array<cv::Point2d, 4>& corners_left_px,
+                               const Plane& plane, double threshold_grey, double inset_px,
+                               const PixelRays* left_rays) {
+  OcclusionCheck out;
+  if (left_gray.empty() || right_gray.empty() || left_gray.type() != CV_8UC1 ||
+      right_gray.type() != CV_8UC1)
+    return out;
+  // The label's own coordinates (u, v) in [0, 1]^2: corner k at the k-th corner of the square.
+  const std::array<cv::Point2f, 4> square{cv::Point2f(0, 0), cv::Point2f(1, 0), cv::Point2f(1, 1),
+                                          cv::Point2f(0, 1)};
+  std::array<cv::Point2f, 4> quad{};
+  for (int k = 0; k < 4; ++k) quad[k] = cv::Point2f(corners_left_px[k]);
+  const cv::Matx33d to_label(cv::getPerspectiveTransform(quad.data(), square.data()));
+  const double side_u = 0.5 * (cv::norm(corners_left_px[1] - corners_left_px[0]) +
+                               cv::norm(corners_left_px[2] - corners_left_px[3]));
+  const double side_v = 0.5 * (cv::norm(corners_left_px[3] - corners_left_px[0]) +
+                               cv::norm(corners_left_px[2] - corners_left_px[1]));
+  if (!(side_u > 4 * inset_px && side_v > 4 * inset_px)) return out;
+  const double eu = inset_px / side_u, ev = inset_px / side_v;
+
+  const cv::Rect limits(0, 0, left_gray.cols, left_gray.rows);
+  const cv::Rect box =
+      cv::boundingRect(std::vector<cv::Point2f>(quad.begin(), quad.end())) & limits;
+  std::vector<cv::Point> px;
+  std::vector<int> quarter;
+  for (int y = box.y; y < box.br().y; ++y) {
+    for (int x = box.x; x < box.br().x; ++x) {
+      const cv::Vec3d h = to_label * cv::Vec3d(x, y, 1.0);
+      if (!(std::abs(h[2]) > 1e-12)) continue;
+      const double u = h[0] / h[2], v = h[1] / h[2];
+      if (u < eu || u > 1 - eu || v < ev || v > 1 - ev) continue;
+      px.emplace_back(x, y);
+      quarter.push_back(u < 0.5 ? (v < 0.5 ? 0 : 3) : (v < 0.5 ? 1 : 2));
+    }
+  }
+  if (static_cast<int>(px.size()) < kMinPixels) return out;
+
+  std::vector<cv::Point2d> norm;
+  if (left_rays != nullptr && left_rays->image_size() == left_gray.size()) {
+    left_rays->lookup(px, norm);
+  } else {
+    std::vector<cv::Point2d> raw(px.begin(), px.end());
+    cv::undistortPoints(raw, norm, calib.M1, calib.D1);
+  }
+  std::vector<cv::Point3d> in_right;
+  std::vector<int> kept;  // index into px of each in_right
+  in_right.reserve(px.size());
+  for (size_t i = 0; i < px.size(); ++i) {
+    const cv::Vec3d r(norm[i].x, norm[i].y, 1.0);
+    const double den = plane.normal.dot(r);
+    if (std::abs(den) < 1e-9) continue;
+    const double t = -plane.offset_mm / den;
+    if (!(t > 0)) continue;
+    const cv::Vec3d X = calib.R * (r * t) + calib.T;
+    if (!(X[2] > 1)) continue;
+    in_right.emplace_back(X[0], X[1], X[2]);
+    kept.push_back(static_cast<int>(i));
+  }
+  if (static_cast<int>(in_right.size()) < kMinPixels) return out;
+  std::vector<cv::Point2d> rpx;
+  cv::projectPoints(in_right, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), calib.M2, calib.D2, rpx);
+
+  // Smoothed copies of the two regions.
+  auto smoothed = [](const cv::Mat& img, cv::Rect r) {
+    r = cv::Rect(r.x - kPadPx, r.y - kPadPx, r.width + 2 * kPadPx, r.height + 2 * kPadPx) &
+        cv::Rect(0, 0, img.cols, img.rows);
+    cv::Mat f;
+    img(r).convertTo(f, CV_32F);
+    cv::GaussianBlur(f, f, cv::Size(0, 0), kSmoothSigmaPx);
+    return std::make_pair(f, r.tl());
+  };
+  cv::Rect2d rbox(rpx.front(), rpx.front());
+  for (const auto& p : rpx) rbox |= cv::Rect2d(p, cv::Size2d(1, 1));
+  const cv::Rect rlimits(0, 0, right_gray.cols, right_gray.rows);
+  const cv::Rect rroi = cv::Rect(cv::Point(static_cast<int>(std::floor(rbox.x)) - 1,
+                                           static_cast<int>(std::floor(rbox.y)) - 1),
+                                 cv::Point(static_cast<int>(std::ceil(rbox.br().x)) + 2,
+                                           static_cast<int>(std::ceil(rbox.br().y)) + 2)) &
+                        rlimits;
+  if (rroi.area() <= 0) return out;
+  const auto [lf, lo] = smoothed(left_gray, box);
+  const auto [rf, ro] = smoothed(right_gray, rroi);
+  std::vector<double> a, b;
+  std::vector<int> q;
+  a.reserve(rpx.size());
+  b.reserve(rpx.size());
+  for (size_t i = 0; i < rpx.size(); ++i) {
+    const double x = rpx[i].x - ro.x, y = rpx[i].y - ro.y;
+    if (!(x >= 0 && y >= 0 && x < rf.cols - 1 && y < rf.rows - 1)) continue;
+    const int x0 = static_cast<int>(x), y0 = static_cast<int>(y);
+    const double fx = x - x0, fy = y - y0;
+    const float* r0 = rf.ptr<float>(y0) + x0;
+    const float* r1 = rf.ptr<float>(y0 + 1) + x0;
+    const double rv =
+        (1 - fy) * ((1 - fx) * r0[0] + fx * r0[1]) + fy * ((1 - fx) * r1[0] + fx * r1[1]);
+    const cv::Point& lp = px[kept[i]];
+    if (left_gray.at<std::uint8_t>(lp) >= kClippedGrey ||
+        right_gray.at<std::uint8_t>(cvRound(rpx[i].y), cvRound(rpx[i].x)) >= kClippedGrey)
+      continue;
+    a.push_back(lf.at<float>(lp.y - lo.y, lp.x - lo.x));
+    b.push_back(rv);
+    q.push_back(quarter[kept[i]]);
+  }
+  const int n = static_cast<int>(a.size());
+  if (n < kMinPixels) return out;
+
+  // right = gain * left + offset, fitted on the pixels that agree (an occluded stretch would pull
+  // a plain least-squares fit toward it): least squares, then refitted three times on the pixels
+  // within 2.5 robust sigmas.
+  double gain = 1, offset = 0, sigma = 1e9;
+  std::vector<double> res(n);
+  for (int it = 0; it < 4; ++it) {
+    double sw = 0, sa = 0, sb = 0, saa = 0, sab = 0;
+    for (int i = 0; i < n; ++i) {
+      const double r = b[i] - (gain * a[i] + offset);
+      if (it > 0 && std::abs(r) > 2.5 * sigma) continue;
+      sw += 1;
+      sa += a[i];
+      sb += b[i];
+      saa += a[i] * a[i];
+      sab += a[i] * b[i];
+    }
+    if (sw < kMinPixels) break;
+    const double var = saa - sa * sa / sw;
+    if (var > 1e-6 * sw) {
+      gain = (sab - sa * sb / sw) / var;
+      offset = (sb - gain * sa) / sw;
+    } else {
+      gain = 1;
+      offset = (sb - sa) / sw;
+    }
+    for (int i = 0; i < n; ++i) res[i] = std::abs(b[i] - (gain * a[i] + offset));
+    std::vector<double> tmp = res;
+    sigma = std::max(0.5, 1.4826 * median_of(tmp));
+  }
+  out.noise_grey = sigma;
+  const double thr = std::max(threshold_grey, 5.0 * sigma);
+  std::array<int, 4> count{}, bad{};
+  for (int i = 0; i < n; ++i) {
+    ++count[q[i]];
+    if (res[i] > thr) ++bad[q[i]];
+  }
+  for (int k = 0; k < 4; ++k) {
+    out.disagreeing[k] = count[k] > 0 ? static_cast<double>(bad[k]) / count[k] : 0;
+    out.worst = std::max(out.worst, out.disagreeing[k]);
+  }
+  out.pixels = n;
+  out.ok = true;
+  return out;
+}
+
+}  // namespace labelpose

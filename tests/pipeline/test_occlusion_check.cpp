@@ -1,0 +1,84 @@
+// SPDX-License-Identifier: Apache-2.0
+// The occlusion check on rendered labels with known planes: one seen whole, one partly under a
+// closer box, and the whole one again with a plane that is off.
+#include <catch2/catch.hpp>
+
+#include "pipeline/occlusion_check.hpp"
+#include "tests/support/scene_renderer.hpp"
+
+using namespace labelpose;
+using namespace labelpose::testing;
+
+namespace {
+
+Plane plane_of(const TruthLabel& t) {
+  Plane p;
+  p.normal = t.pose.z_axis;
+  p.offset_mm = -t.pose.z_axis.dot(t.pose.centroid_mm);
+  return p;
+}
+
+}  // namespace
+
+TEST_CASE("occlusion check: a label under a closer box disagrees, a whole one does not",
+          "[pipeline][occlusion]") {
+  const RigGeometry rig = RigGeometry::close();
+  const double z = 850;
+  const std::vector<LabelSpec> specs{
+      {{-150, -60, z}, {0.1, 0.2, -1}, 20, 100, 60, -1},  // 0: seen whole
+      {{150, 60, z}, {0, 0, -1}, 0, 120, 80, -1},         // 1: its corner under label 2's box
+      {{190, 95, z - 120}, {0, 0, -1}, 0, 60, 40, -1},    // 2: closer, on top of 1
+  };
+  const Scene scene = render_scene(rig, SceneOptions{}, specs, 11);
+  REQUIRE(scene.labels.size() == specs.size());
+  REQUIRE(scene.labels[0].fully_visible);
+  REQUIRE_FALSE(scene.labels[1].fully_visible);
+
+  const TruthLabel& whole = scene.labels[0];
+  const OcclusionCheck a = check_occlusion(scene.left, scene.right, scene.calib,
+                                           whole.pose.corners_left_px, plane_of(whole), 30);
+  REQUIRE(a.ok);
+  CHECK(a.pixels > 1000);
+  CHECK(a.worst < 0.02);
+  CHECK(a.noise_grey < 6);
+
+  const TruthLabel& hidden = scene.labels[1];
+  const OcclusionCheck b = check_occlusion(scene.left, scene.right, scene.calib,
+                                           hidden.pose.corners_left_px, plane_of(hidden), 30);
+  REQUIRE(b.ok);
+  CHECK(b.worst > 0.1);
+  // Only the quarters near the box disagree: the far ones are seen whole by both cameras.
+  int clean = 0;
+  for (double d : b.disagreeing) clean += d < 0.02 ? 1 : 0;
+  CHECK(clean >= 1);
+
+  // The whole label with its plane 15 mm too far: its print lands elsewhere in the right image.
+  Plane off = plane_of(whole);
+  off.offset_mm += 15;  // the normal points toward the camera: a larger offset is farther
+  const OcclusionCheck c =
+      check_occlusion(scene.left, scene.right, scene.calib, whole.pose.corners_left_px, off, 30);
+  REQUIRE(c.ok);
+  CHECK(c.worst > a.worst);
+  CHECK(c.noise_grey > a.noise_grey);
+}
+
+TEST_CASE("occlusion check: too small or degenerate input says nothing", "[pipeline][occlusion]") {
+  const RigGeometry rig = RigGeometry::close();
+  const Scene scene =
+      render_scene(rig, SceneOptions{}, {{{0, 0, 850}, {0, 0, -1}, 0, 100, 60, -1}}, 12);
+  REQUIRE(scene.labels.size() == 1);
+  const Plane p = plane_of(scene.labels[0]);
+  // A 6-pixel square.
+  const std::array<cv::Point2d, 4> tiny{cv::Point2d(600, 400), cv::Point2d(606, 400),
+                                        cv::Point2d(606, 406), cv::Point2d(600, 406)};
+  CHECK_FALSE(check_occlusion(scene.left, scene.right, scene.calib, tiny, p, 30).ok);
+  CHECK_FALSE(check_occlusion(cv::Mat(), scene.right, scene.calib,
+                              scene.labels[0].pose.corners_left_px, p, 30)
+                  .ok);
+  // A plane the rays meet behind the camera.
+  Plane behind = p;
+  behind.offset_mm = -behind.offset_mm;
+  CHECK_FALSE(check_occlusion(scene.left, scene.right, scene.calib,
+                              scene.labels[0].pose.corners_left_px, behind, 30)
+                  .ok);
+}
