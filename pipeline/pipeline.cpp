@@ -14,6 +14,7 @@
 #include "pipeline/edge_refiner.hpp"
 #include "pipeline/label_detector.hpp"
 #include "pipeline/label_matcher.hpp"
+#include "pipeline/occlusion_check.hpp"
 #include "pipeline/photometric_refiner.hpp"
 #include "pipeline/pixel_rays.hpp"
 #include "pipeline/reconstruction.hpp"
@@ -63,9 +64,13 @@ constexpr int kMaxWeakSidesPerImage = 2;
 // Half width of the band the edge refiner searches when it starts from an outline carried over
 // from the other image through the plane (px): that start is within a fraction of a pixel.
 constexpr double kTransferredBandPx = 1.5;
-// Edge support a weak side must reach when found again that way: from such a start a clean edge
-// lines up along nearly all of its length; an occluder over a tenth of the side does not.
-constexpr double kRefoundSideSupport = 0.9;
+// Edge support every side of an outline found again that way must reach. Edge support says
+// whether a side is there, not whether something hides part of the label: on a small label at
+// 1.5 m a side is 20-40 profiles, and print next to the outline or the box edge close by moves a
+// few of them off the line. Hiding is the occlusion check's to say (kMaxDisagreeingShare), which
+// compares the label's pixels in both images. With that check this was lowered from 0.85 for
+// every side and 0.9 for the sides that were weak (bench seeds 1-5, docs/performance.md).
+constexpr double kTransferredSideSupport = 0.7;
 
 // Side k (corner k to k+1) ends at the chamfer of a cut corner at `cut` (-1: none): it is
 // shortened, so its edge support does not say whether something is over it.
@@ -82,10 +87,19 @@ constexpr double kRecoverDepthMargin = 0.25;
 constexpr double kRecoverMinDepthMm = 250, kRecoverMaxDepthMm = 5000;
 // A recovered outline's area may differ from the one it was found from by this factor at most.
 constexpr double kRecoverAreaRatio = 1.6;
-// Edge support every side of a recovered outline must reach (as a weak side found again from the
-// other image must, kRefoundSideSupport): the detector missed it in this image, and an occluder
-// over a side is one reason it may have.
-constexpr double kRecoverSideSupport = kRefoundSideSupport;
+// Edge support every side of a recovered outline must reach: the detector missed the label in
+// this image, and an occluder over a side is one reason it may have; the occlusion check has the
+// last word (0.9 before it).
+constexpr double kRecoverSideSupport = 0.6;
+
+// The occlusion check (check_occlusion): a label is not reported when, in one of its quarters,
+// more than this share of the pixels disagree between the two images by more than
+// kDisagreeingGrey (or five times the residual's own spread, when that is more). Paper and
+// cardboard are some 40 grey levels or more apart; the residual of a label seen whole by both
+// cameras is 2-3 grey levels after the check's smoothing. On bench seeds 1-5 (both geometries,
+// about 2,300 labels) it refused 13 false positives and no true one (docs/performance.md).
+constexpr double kDisagreeingGrey = 15;
+constexpr double kMaxDisagreeingShare = 0.02;
 
 // The pixel offset, in the other image, at which the patch of `quad` (image `from`) correlates
 // best with `to` along the epipolar line of its centroid, for depths in [z_lo, z_hi] (mm, in the
@@ -455,10 +469,10 @@ bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const Ref
     // in the other (the label in one, its box or a piece of it in the other). Carry each outline
     // through the feature plane into the other image and look for it there with the edge
     // refiner; keep whichever pairing becomes consistent.
-    auto whole_outline = [&](const QuadRefinement& q, cv::Size size) {
+    auto whole_outline = [&](const QuadRefinement& q, cv::Size size, double min_support) {
       if (!q.ok || !quad_inside(q.corners_px, size, o.detection.border_margin_px)) return false;
       for (double sup : q.edge_support)
-        if (sup < kMinSideSupport) return false;
+        if (sup < min_support) return false;
       return true;
     };
     if (count_bad() >= 2 && o.refine.edges) {
@@ -466,7 +480,7 @@ bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const Ref
       bool fixed = false;
       if (transfer_corners(calib, plane, lq.normalised, true, guess)) {
         const QuadRefinement q = refine_quad_edges(rg, guess, calib.M2, calib.D2, edge_options);
-        if (whole_outline(q, rg.size())) {
+        if (whole_outline(q, rg.size(), kTransferredSideSupport)) {
           const auto old_px = right_px;
           const auto old_norm = right_norm;
           right_px = q.corners_px;
@@ -480,7 +494,7 @@ bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const Ref
       }
       if (!fixed && transfer_corners(calib, plane, right_norm, false, guess)) {
         const QuadRefinement q = refine_quad_edges(lg, guess, calib.M1, calib.D1, edge_options);
-        if (whole_outline(q, lg.size())) {
+        if (whole_outline(q, lg.size(), kTransferredSideSupport)) {
           const RefinedQuad old = lq;
           lq.quad.corners_px = q.corners_px;
           lq.normalised = q.corners_normalised;
@@ -500,28 +514,24 @@ bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const Ref
     if (left_weak || right_weak_any) {
       EdgeRefinerOptions narrow = edge_options;
       narrow.search_px = std::min(narrow.search_px, kTransferredBandPx);
-      // The outline in one image found again from the other's; it must come out whole, with
-      // its weak sides at kRefoundSideSupport.
+      // The outline in one image found again from the other's; it must come out whole.
       auto refind = [&](bool into_right, const std::array<cv::Point2d, 4>& from_normalised,
-                        const std::array<bool, 4>& weak, QuadRefinement& q) {
+                        QuadRefinement& q) {
         std::array<cv::Point2d, 4> guess{};
         if (!transfer_corners(calib, plane, from_normalised, into_right, guess)) return false;
         const cv::Mat& img = into_right ? rg : lg;
         q = refine_quad_edges(img, guess, into_right ? calib.M2 : calib.M1,
                               into_right ? calib.D2 : calib.D1, narrow);
-        if (!whole_outline(q, img.size())) return false;
-        for (int k = 0; k < 4; ++k)
-          if (weak[k] && q.edge_support[k] < kRefoundSideSupport) return false;
-        return true;
+        return whole_outline(q, img.size(), kTransferredSideSupport);
       };
       QuadRefinement q;
       if (right_weak_any) {
-        if (!refind(true, lq.normalised, right_weak, q)) return false;
+        if (!refind(true, lq.normalised, q)) return false;
         right_px = q.corners_px;
         right_norm = q.corners_normalised;
       }
       if (left_weak) {
-        if (!refind(false, right_norm, lq.weak_side, q)) return false;
+        if (!refind(false, right_norm, q)) return false;
         lq.quad.corners_px = q.corners_px;
         lq.normalised = q.corners_normalised;
       }
@@ -656,6 +666,13 @@ bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const Ref
   // cardboard is brighter than the bin and textured enough for SIFT. A label carries print.
   if (fast && print_spread(lg, lq.quad.corners_px) < o.reconstruction.min_print_spread)
     return false;
+  // Something in front of part of the label: the outline tests above may not see it once they
+  // accept weak sides, but the two images disagree where it is.
+  if (fast) {
+    const OcclusionCheck oc = check_occlusion(lg, rg, calib, lq.quad.corners_px, plane,
+                                              kDisagreeingGrey, 2.0, left_rays.get());
+    if (oc.ok && oc.worst > kMaxDisagreeingShare) return false;
+  }
   std::array<int, 4> order{};
   if (!pose_from_plane(plane, lq.normalised, pose, order)) return false;
   for (int k = 0; k < 4; ++k) {
