@@ -519,7 +519,8 @@ LabelDetections LabelDetector::detect(const cv::Mat& gray) {
     LabelQuad q = to_full(cands[i]);
     LabelQuad inner;
     double paper_over_band = 0;
-    if (find_inner_label(gray, q, options_, close_full, inner, &paper_over_band)) {
+    if (find_inner_label(gray, q, options_, close_full, inner, &paper_over_band,
+                         {0.5, kDensePrintLevel})) {
       q = inner;
       ++out.merged;
     } else if (q.cut_corner && paper_over_band >= options_.min_contrast) {

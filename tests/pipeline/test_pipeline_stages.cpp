@@ -93,6 +93,21 @@ TEST_CASE("detector finds a printed label on its box to sub-pixel accuracy", "[p
   CHECK_FALSE(q.cut_corner);
 }
 
+// The largest distance from a truth corner to the nearest corner of the detected quad that fits
+// the truth best.
+double quad_gap(const LabelDetections& d, const std::array<cv::Point2d, 4>& truth) {
+  double best = 1e300;
+  for (const auto& q : d.quads) {
+    double worst = 0;
+    for (const auto& c : truth) {
+      worst = std::max(worst, nearest(q.corners_px, cv::Point2f(static_cast<float>(c.x),
+                                                                static_cast<float>(c.y))));
+    }
+    best = std::min(best, worst);
+  }
+  return best;
+}
+
 // A rendered case from the benchmark (paper geometry, scene seed 1004, label 4 in the right
 // image): a label with a printed frame close to its outline and dense print, on its box. MSER gives
 // the box and pieces of the paper; halfway between the box's level and the paper's bright end the
@@ -116,6 +131,22 @@ TEST_CASE("detector finds a densely printed label inside its box", "[pipeline]")
   }
   // Detection-resolution corners of the label, not of its box (its corners are 10+ px away).
   CHECK(best < 4.0);
+}
+
+// Label 2 of the same scene, 45 x 28 px at 1.67 m, print over most of it: MSER at half
+// resolution gives its box and nothing inside, so the box is the only quad there. The look inside
+// every kept quad must then find the paper at the lower threshold too (0.5 of the way from the
+// box's level leaves the print as a hole that breaks the paper's outline).
+TEST_CASE("detector finds a densely printed label its box alone stands for", "[pipeline]") {
+  const auto scene =
+      testing::render_scene(testing::RigGeometry::paper(), testing::SceneOptions{}, 1004);
+  REQUIRE(scene.labels.size() > 2);
+  const auto& truth = scene.labels[2];
+  REQUIRE(truth.fully_visible);
+  LabelDetector det(DetectionOptions{});
+  // The box's corners are 18-23 px from the label's.
+  CHECK(quad_gap(det.detect(scene.left), truth.pose.corners_left_px) < 4.0);
+  CHECK(quad_gap(det.detect(scene.right), truth.pose.corners_right_px) < 4.0);
 }
 
 TEST_CASE("detector drops a label touching the image border", "[pipeline]") {
