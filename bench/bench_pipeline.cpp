@@ -348,11 +348,13 @@ void explain_scene(int index, const Scene& scene, const PipelineResult& res,
     if (tp && best_dist < 3) continue;
     std::printf(
         "scene %d %s det %zu: nearest truth %d at %.1f mm (visible %d, cut %d), size %.0fx%.0f "
-        "vs %.0fx%.0f mm, matches %d, cut %d, corner gap L %.1f px\n",
+        "vs %.0fx%.0f mm, matches %d, cut %d, corner gap L %.1f px; truth's quad gap L %.1f px "
+        "R %.1f px\n",
         index, tp ? "LARGE-ERROR" : "FALSE", d, best, best_dist, tl.fully_visible ? 1 : 0,
         tl.cut_corner_index, l.long_side_mm, l.short_side_mm, tl.pose.long_side_mm,
         tl.pose.short_side_mm, l.matches, l.cut_corner ? 1 : 0,
-        corner_gap(l.corners_left_px, tl.pose.corners_left_px));
+        corner_gap(l.corners_left_px, tl.pose.corners_left_px),
+        nearest_quad(ld, tl.pose.corners_left_px), nearest_quad(rd, tl.pose.corners_right_px));
   }
 }
 
@@ -483,6 +485,13 @@ int main(int argc, char** argv) {
     row(
         "true positives of another outline (size off > 25 %)",
         [&](const MethodStats& s) { return std::to_string(s.wrong_size); }, "");
+    // Recall and precision with those counted as what they are: a miss and a false positive.
+    row(
+        "recall, the label's own outline %",
+        [&](const MethodStats& s) { return pct(s.tp - s.wrong_size, s.truth_visible); }, "");
+    row(
+        "precision, the label's own outline %",
+        [&](const MethodStats& s) { return pct(s.tp - s.wrong_size, s.tp + s.fp); }, "");
     row(
         "centroid error mean (mm)", [&](const MethodStats& s) { return fmt(mean(s.centroid), 3); },
         "");
