@@ -13,9 +13,14 @@
 namespace labelpose {
 namespace {
 
-// Where the second look for a box's label puts its threshold, from the box's level (0) to the
-// paper's (1); the first is at 0.5 (find_inner_label).
+// Where the second and third looks for a box's label put their threshold, from the box's level
+// (0) to the paper's (1); the first is at 0.5 (find_inner_label). The lower the threshold, the
+// more of a densely printed label's greyed paper joins its margins into one outline; at 0.25 a
+// label's thin printed frame still holds where at 0.35 it breaks (bench seed 1010, label 6),
+// and the checks on the quad found (size, solidity, paper brighter than what is around it) keep
+// the box's cardboard out.
 constexpr double kDensePrintLevel = 0.35;
+constexpr double kDensePrintLevel2 = 0.25;
 // Half size of the closing that merges a label's paper pieces (detection-resolution px).
 constexpr int kCloseRadius = 2;
 
@@ -493,7 +498,7 @@ LabelDetections LabelDetector::detect(const cv::Mat& gray) {
     // A densely printed label's bright end is more print-greyed paper than paper, and halfway
     // up to it the narrow paper margin breaks up along the outline: a lower threshold then.
     if (!find_inner_label(gray, to_full(cands[i]), options_, close_full, paper, nullptr,
-                          {0.5, kDensePrintLevel})) {
+                          {0.5, kDensePrintLevel, kDensePrintLevel2})) {
       continue;
     }
     // Brighter quads inside the paper outline are pieces of it (or the label itself): the paper
@@ -520,7 +525,7 @@ LabelDetections LabelDetector::detect(const cv::Mat& gray) {
     LabelQuad inner;
     double paper_over_band = 0;
     if (find_inner_label(gray, q, options_, close_full, inner, &paper_over_band,
-                         {0.5, kDensePrintLevel})) {
+                         {0.5, kDensePrintLevel, kDensePrintLevel2})) {
       q = inner;
       ++out.merged;
     } else if (q.cut_corner && paper_over_band >= options_.min_contrast) {

@@ -149,6 +149,21 @@ TEST_CASE("detector finds a densely printed label its box alone stands for", "[p
   CHECK(quad_gap(det.detect(scene.right), truth.pose.corners_right_px) < 4.0);
 }
 
+// Scene seed 1010, label 6 (paper geometry): a thin printed frame round dense text and a barcode.
+// At 0.35 of the way from the box's level to the paper's the frame breaks and the outline runs
+// into the print; at 0.25 it holds in the left image. (In the right, blurrier camera it still
+// breaks: there the box stays, and the label's pair is the pipeline's to sort out.)
+TEST_CASE("detector finds a framed, densely printed label at the lowest threshold", "[pipeline]") {
+  const auto scene =
+      testing::render_scene(testing::RigGeometry::paper(), testing::SceneOptions{}, 1010);
+  REQUIRE(scene.labels.size() > 6);
+  const auto& truth = scene.labels[6];
+  REQUIRE(truth.fully_visible);
+  LabelDetector det(DetectionOptions{});
+  // The box's corners are 16 px from the label's.
+  CHECK(quad_gap(det.detect(scene.left), truth.pose.corners_left_px) < 4.0);
+}
+
 TEST_CASE("detector drops a label touching the image border", "[pipeline]") {
   const auto label = rotated_rect({40, 240}, 140, 90, 10);  // left part outside the image
   const cv::Mat img = draw_scene(label, nullptr, 2);
