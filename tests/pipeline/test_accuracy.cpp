@@ -19,7 +19,14 @@ struct Totals {
   int truth_visible = 0, tp = 0, fp = 0, scenes = 0, best_valid = 0;
   double centroid_sum = 0, normal_sum = 0, in_plane_sum = 0, centroid_max = 0;
   int errors = 0;
+  // True positives whose size is off by more than a quarter: the outline of something else
+  // around the label (its box top), which the scorer, matching by centroid, counts.
+  int other_outline = 0;
   [[nodiscard]] double recall() const { return truth_visible ? double(tp) / truth_visible : 0; }
+  /// Recall of the labels reported with their own outline.
+  [[nodiscard]] double own_recall() const {
+    return truth_visible ? double(tp - other_outline) / truth_visible : 0;
+  }
   [[nodiscard]] double precision() const { return tp + fp ? double(tp) / (tp + fp) : 0; }
   [[nodiscard]] double centroid_mean() const { return errors ? centroid_sum / errors : 1e9; }
   [[nodiscard]] double normal_mean() const { return errors ? normal_sum / errors : 1e9; }
@@ -47,13 +54,14 @@ Totals run_scenes(const RigGeometry& rig, const PipelineOptions& options, std::u
       t.normal_sum += e.normal_deg;
       t.in_plane_sum += e.in_plane_deg;
       t.centroid_max = std::max(t.centroid_max, e.centroid_mm);
+      t.other_outline += e.size_error > 0.25 ? 1 : 0;
       ++t.errors;
     }
   }
-  UNSCOPED_INFO("recall " << t.recall() << " precision " << t.precision() << " centroid "
-                          << t.centroid_mean() << " mm, normal " << t.normal_mean()
-                          << " deg, in-plane " << t.in_plane_mean() << " deg over " << t.errors
-                          << " labels");
+  UNSCOPED_INFO("recall " << t.recall() << " (own outline " << t.own_recall() << ") precision "
+                          << t.precision() << " centroid " << t.centroid_mean() << " mm, normal "
+                          << t.normal_mean() << " deg, in-plane " << t.in_plane_mean()
+                          << " deg over " << t.errors << " labels");
   CHECK(t.errors > 0);
   return t;
 }
@@ -61,12 +69,14 @@ Totals run_scenes(const RigGeometry& rig, const PipelineOptions& options, std::u
 }  // namespace
 
 // Regression guards: what this cut of the pipeline reaches on these scenes (measured on
-// 2026-12-15: close recall 0.921, precision 1.000, centroid 0.038 mm, normal 0.15 deg, in-plane
-// 0.04 deg; paper recall 0.846, precision 1.000, centroid 0.40 mm, normal 1.45 deg, in-plane
-// 0.22 deg), with margin. They catch a regression; they are not the product's targets.
+// 2026-12-15, 21:40: close recall 0.974, precision 1.000, centroid 0.086 mm, normal 0.15 deg,
+// in-plane 0.04 deg; paper recall 0.949, precision 1.000, centroid 0.48 mm, normal 2.35 deg,
+// in-plane 0.29 deg; every true positive with its own outline), with margin. They catch a
+// regression; they are not the product's targets.
 TEST_CASE("accuracy: close geometry, fast method", "[accuracy]") {
   const Totals t = run_scenes(RigGeometry::close(), PipelineOptions{}, 9100, 3);
-  CHECK(t.recall() >= 0.85);
+  CHECK(t.recall() >= 0.9);
+  CHECK(t.own_recall() >= 0.9);
   CHECK(t.precision() >= 0.95);
   CHECK(t.best_valid == t.scenes);
   CHECK(t.centroid_mean() <= 0.2);
@@ -76,7 +86,8 @@ TEST_CASE("accuracy: close geometry, fast method", "[accuracy]") {
 
 TEST_CASE("accuracy: paper geometry, fast method", "[accuracy]") {
   const Totals t = run_scenes(RigGeometry::paper(), PipelineOptions{}, 9200, 3);
-  CHECK(t.recall() >= 0.80);
+  CHECK(t.recall() >= 0.85);
+  CHECK(t.own_recall() >= 0.85);
   CHECK(t.precision() >= 0.95);
   CHECK(t.best_valid == t.scenes);
   CHECK(t.centroid_mean() <= 1.5);
@@ -84,12 +95,15 @@ TEST_CASE("accuracy: paper geometry, fast method", "[accuracy]") {
   CHECK(t.in_plane_mean() <= 1.0);
 }
 
-// Issue 2's bars, which this cut does not reach yet on these scenes (recall, paper precision).
-// Hidden so the suite stays green; run with `labelpose_tests_pipeline "[issue2_bars]"`. When they
-// hold, unhide them and tighten the guards above.
+// Issue 2's bars. On these three scenes per geometry the close ones hold since 2026-12-15 (recall
+// 37 of 38), the paper ones miss recall by one label (37 of 39); on the bench (seeds 1-5, 20
+// scenes each per geometry) neither holds yet (docs/performance.md). Hidden so the suite stays
+// green; run with `labelpose_tests_pipeline "[issue2_bars]"`. When they hold on the bench, unhide
+// them and tighten the guards above.
 TEST_CASE("accuracy: issue 2 bars, close geometry", "[.][issue2_bars]") {
   const Totals t = run_scenes(RigGeometry::close(), PipelineOptions{}, 9100, 3);
   CHECK(t.recall() >= 0.95);
+  CHECK(t.own_recall() >= 0.95);
   CHECK(t.precision() >= 0.99);
   CHECK(t.best_valid == t.scenes);
   CHECK(t.centroid_mean() <= 1.0);
@@ -100,6 +114,7 @@ TEST_CASE("accuracy: issue 2 bars, close geometry", "[.][issue2_bars]") {
 TEST_CASE("accuracy: issue 2 bars, paper geometry", "[.][issue2_bars]") {
   const Totals t = run_scenes(RigGeometry::paper(), PipelineOptions{}, 9200, 3);
   CHECK(t.recall() >= 0.95);
+  CHECK(t.own_recall() >= 0.95);
   CHECK(t.precision() >= 0.99);
   CHECK(t.best_valid == t.scenes);
   CHECK(t.centroid_mean() <= 4.0);
