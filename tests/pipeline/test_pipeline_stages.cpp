@@ -119,18 +119,8 @@ TEST_CASE("detector finds a densely printed label inside its box", "[pipeline]")
   const auto& truth = scene.labels[4];
   REQUIRE(truth.fully_visible);
   LabelDetector det(DetectionOptions{});
-  const LabelDetections d = det.detect(scene.right);
-  double best = 1e300;
-  for (const auto& q : d.quads) {
-    double worst = 0;
-    for (const auto& c : truth.pose.corners_right_px) {
-      worst = std::max(worst, nearest(q.corners_px, cv::Point2f(static_cast<float>(c.x),
-                                                                static_cast<float>(c.y))));
-    }
-    best = std::min(best, worst);
-  }
   // Detection-resolution corners of the label, not of its box (its corners are 10+ px away).
-  CHECK(best < 4.0);
+  CHECK(quad_gap(det.detect(scene.right), truth.pose.corners_right_px) < 4.0);
 }
 
 // Label 2 of the same scene, 45 x 28 px at 1.67 m, print over most of it: MSER at half
