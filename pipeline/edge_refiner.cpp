@@ -4,8 +4,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <opencv2/calib3d.hpp>
 #include <vector>
+
+#include "pipeline/image_sampling.hpp"
 
 namespace labelpose {
 
@@ -33,17 +36,6 @@ constexpr double kCentroidPx = 1.25;
 constexpr double kSupportPx = 0.5;
 // An outline peak must reach this fraction of the strongest rising edge in its profile's band.
 constexpr double kOutlinePeakFraction = 0.35;
-
-// Bilinear sample of an 8-bit image; false outside the area where all four neighbours exist.
-bool sample_bilinear(const cv::Mat& gray, double x, double y, double& value) {
-  if (!(x >= 0 && y >= 0 && x < gray.cols - 1 && y < gray.rows - 1)) return false;
-  const int x0 = static_cast<int>(x), y0 = static_cast<int>(y);
-  const double fx = x - x0, fy = y - y0;
-  const std::uint8_t* r0 = gray.ptr<std::uint8_t>(y0) + x0;
-  const std::uint8_t* r1 = gray.ptr<std::uint8_t>(y0 + 1) + x0;
-  value = (1 - fy) * ((1 - fx) * r0[0] + fx * r0[1]) + fy * ((1 - fx) * r1[0] + fx * r1[1]);
-  return true;
-}
 
 // A line n . p = d in ideal (undistorted) pixel coordinates with |n| = 1.
 struct Line {
@@ -168,7 +160,7 @@ EdgeFit fit_edge(const cv::Mat& gray, const CameraModel& cam, const cv::Point2d&
   for (int p = 0; p < profiles; ++p) {
     for (int k = 0; k < steps && valid[p]; ++k) {
       const cv::Point2d& q = raw[static_cast<size_t>(p) * steps + k];
-      if (!sample_bilinear(gray, q.x, q.y, values[k])) valid[p] = 0;
+      if (!sample_bilinear<std::uint8_t>(gray, q.x, q.y, values[k])) valid[p] = 0;
     }
     if (!valid[p]) continue;
     for (int k = 0; k < dsteps; ++k)

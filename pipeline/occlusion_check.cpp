@@ -8,6 +8,8 @@
 #include <opencv2/imgproc.hpp>
 #include <vector>
 
+#include "pipeline/image_sampling.hpp"
+
 namespace labelpose {
 namespace {
 
@@ -79,12 +81,9 @@ OcclusionCheck check_occlusion(const cv::Mat& left_gray, const cv::Mat& right_gr
   std::vector<int> kept;  // index into px of each in_right
   in_right.reserve(px.size());
   for (size_t i = 0; i < px.size(); ++i) {
-    const cv::Vec3d r(norm[i].x, norm[i].y, 1.0);
-    const double den = plane.normal.dot(r);
-    if (std::abs(den) < 1e-9) continue;
-    const double t = -plane.offset_mm / den;
-    if (!(t > 0)) continue;
-    const cv::Vec3d X = calib.R * (r * t) + calib.T;
+    cv::Vec3d on_plane;
+    if (!ray_plane(plane, norm[i], on_plane)) continue;
+    const cv::Vec3d X = calib.R * on_plane + calib.T;
     if (!(X[2] > 1)) continue;
     in_right.emplace_back(X[0], X[1], X[2]);
     kept.push_back(static_cast<int>(i));
@@ -118,14 +117,8 @@ OcclusionCheck check_occlusion(const cv::Mat& left_gray, const cv::Mat& right_gr
   a.reserve(rpx.size());
   b.reserve(rpx.size());
   for (size_t i = 0; i < rpx.size(); ++i) {
-    const double x = rpx[i].x - ro.x, y = rpx[i].y - ro.y;
-    if (!(x >= 0 && y >= 0 && x < rf.cols - 1 && y < rf.rows - 1)) continue;
-    const int x0 = static_cast<int>(x), y0 = static_cast<int>(y);
-    const double fx = x - x0, fy = y - y0;
-    const float* r0 = rf.ptr<float>(y0) + x0;
-    const float* r1 = rf.ptr<float>(y0 + 1) + x0;
-    const double rv =
-        (1 - fy) * ((1 - fx) * r0[0] + fx * r0[1]) + fy * ((1 - fx) * r1[0] + fx * r1[1]);
+    double rv = 0;
+    if (!sample_bilinear<float>(rf, rpx[i].x - ro.x, rpx[i].y - ro.y, rv)) continue;
     const cv::Point& lp = px[kept[i]];
     if (left_gray.at<std::uint8_t>(lp) >= kClippedGrey ||
         right_gray.at<std::uint8_t>(cvRound(rpx[i].y), cvRound(rpx[i].x)) >= kClippedGrey)

@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "pipeline/edge_refiner.hpp"
+#include "pipeline/image_sampling.hpp"
 #include "pipeline/pixel_rays.hpp"
 
 namespace labelpose {
@@ -115,17 +116,6 @@ Result<Distortion> read_distortion(const cv::Mat& dist, const char* key) {
   return out;
 }
 
-// Bilinear sample of a float image; false outside the area where all four neighbours exist.
-inline bool bilinear(const cv::Mat& img, double x, double y, double& v) {
-  if (!(x >= 0 && y >= 0 && x < img.cols - 1 && y < img.rows - 1)) return false;
-  const int x0 = static_cast<int>(x), y0 = static_cast<int>(y);
-  const double fx = x - x0, fy = y - y0;
-  const float* r0 = img.ptr<float>(y0) + x0;
-  const float* r1 = img.ptr<float>(y0 + 1) + x0;
-  v = (1 - fy) * ((1 - fx) * r0[0] + fx * r0[1]) + fy * ((1 - fx) * r1[0] + fx * r1[1]);
-  return true;
-}
-
 // Image, gradients and offset of one pyramid level of a region of interest.
 struct Level {
   cv::Mat img, gx, gy;  // CV_32F
@@ -207,7 +197,7 @@ Accumulation accumulate(const Problem& pb, const std::vector<Sample>& samples, c
     const double lu = (u - pb.right_origin.x) * inv_scale,
                  lv_ = (v - pb.right_origin.y) * inv_scale;
     double ir = 0, gxr = 0, gyr = 0;
-    if (!bilinear(lv.img, lu, lv_, ir)) continue;
+    if (!sample_bilinear<float>(lv.img, lu, lv_, ir)) continue;
     if (pb.saturated) {
       const int iu = static_cast<int>(std::lround(u)), iv = static_cast<int>(std::lround(v));
       if (iu >= 0 && iv >= 0 && iu < pb.saturated->cols && iv < pb.saturated->rows &&
@@ -216,8 +206,8 @@ Accumulation accumulate(const Problem& pb, const std::vector<Sample>& samples, c
     } else if (ir >= pb.saturation_grey) {
       continue;
     }
-    bilinear(lv.gx, lu, lv_, gxr);
-    bilinear(lv.gy, lu, lv_, gyr);
+    sample_bilinear<float>(lv.gx, lu, lv_, gxr);
+    sample_bilinear<float>(lv.gy, lu, lv_, gyr);
     // d(xr, yr)/dw, then through the distortion and the camera matrix to level pixels.
     const double dxr = (pb.T[0] * n2 - n0 * pb.T[2]) / (n2 * n2);
     const double dyr = (pb.T[1] * n2 - n1 * pb.T[2]) / (n2 * n2);
