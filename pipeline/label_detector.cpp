@@ -3,24 +3,24 @@
 #include "pipeline/label_detector.hpp"
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdint>
-#include <initializer_list>
 #include <numeric>
 #include <opencv2/imgproc.hpp>
 
 namespace labelpose {
 namespace {
 
-// Where the second and third looks for a box's label put their threshold, from the box's level
-// (0) to the paper's (1); the first is at 0.5 (find_inner_label). The lower the threshold, the
-// more of a densely printed label's greyed paper joins its margins into one outline; at 0.25 a
-// label's thin printed frame still holds where at 0.35 it breaks (bench seed 1010, label 6),
-// and the checks on the quad found (size, solidity, paper brighter than what is around it) keep
-// the box's cardboard out.
-constexpr double kDensePrintLevel = 0.35;
-constexpr double kDensePrintLevel2 = 0.25;
+// Where find_inner_label's looks for a box's label put their threshold, in turn, from the box's
+// level (0) to the paper's (1). Halfway first; a densely printed label's bright end is more
+// print-greyed paper than paper, and there its narrow paper margin breaks up along the outline,
+// so lower next: the lower the threshold, the more of the greyed paper joins the margins into one
+// outline. At 0.25 a label's thin printed frame still holds where at 0.35 it breaks (bench seed
+// 1010, label 6), and the checks on the quad found (size, solidity, paper brighter than what is
+// around it) keep the box's cardboard out.
+constexpr std::array<double, 3> kInnerLabelLevels{0.5, 0.35, 0.25};
 // Half size of the closing that merges a label's paper pieces (detection-resolution px).
 constexpr int kCloseRadius = 2;
 
@@ -220,11 +220,10 @@ bool point_in_quad(const std::array<cv::Point2d, 4>& c, const cv::Point2d& p) {
 // the paper (brighter than cardboard) is separated by a threshold at full resolution; when
 // it forms a clearly smaller quad whose paper level stands out from the rest, that is the label.
 // `paper_over_band` (when given) receives the paper level minus the level of the band just inside
-// the outline: near 0 for a label, the label's contrast for a box. Each of `levels` in turn places
-// the threshold between the box's level (0) and the paper's (1) until one finds the label.
+// the outline: near 0 for a label, the label's contrast for a box. Each of kInnerLabelLevels in
+// turn places the threshold until one finds the label.
 bool find_inner_label(const cv::Mat& gray, const LabelQuad& outer, const DetectionOptions& o,
-                      int close_px, LabelQuad& inner, double* paper_over_band = nullptr,
-                      std::initializer_list<double> levels = {0.5}) {
+                      int close_px, LabelQuad& inner, double* paper_over_band = nullptr) {
   if (paper_over_band != nullptr) *paper_over_band = 0;
   std::array<cv::Point, 4> pts{};
   for (int i = 0; i < 4; ++i) {
@@ -313,7 +312,7 @@ bool find_inner_label(const cv::Mat& gray, const LabelQuad& outer, const Detecti
     inner = q;
     return true;
   };
-  for (const double level : levels) {
+  for (const double level : kInnerLabelLevels) {
     if (at_level(level)) return true;
   }
   return false;
@@ -495,10 +494,7 @@ LabelDetections LabelDetector::detect(const cv::Mat& gray) {
     // i is a box carrying a label.
     keep[i] = 0;
     LabelQuad paper;
-    // A densely printed label's bright end is more print-greyed paper than paper, and halfway
-    // up to it the narrow paper margin breaks up along the outline: a lower threshold then.
-    if (!find_inner_label(gray, to_full(cands[i]), options_, close_full, paper, nullptr,
-                          {0.5, kDensePrintLevel, kDensePrintLevel2})) {
+    if (!find_inner_label(gray, to_full(cands[i]), options_, close_full, paper)) {
       continue;
     }
     // Brighter quads inside the paper outline are pieces of it (or the label itself): the paper
@@ -524,8 +520,7 @@ LabelDetections LabelDetector::detect(const cv::Mat& gray) {
     LabelQuad q = to_full(cands[i]);
     LabelQuad inner;
     double paper_over_band = 0;
-    if (find_inner_label(gray, q, options_, close_full, inner, &paper_over_band,
-                         {0.5, kDensePrintLevel, kDensePrintLevel2})) {
+    if (find_inner_label(gray, q, options_, close_full, inner, &paper_over_band)) {
       q = inner;
       ++out.merged;
     } else if (q.cut_corner && paper_over_band >= options_.min_contrast) {
