@@ -465,22 +465,24 @@ bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const Ref
       }
       return n;
     };
+    // An outline found again in the other image must come out whole: inside it, every side at
+    // kTransferredSideSupport.
+    auto whole_outline = [&](const QuadRefinement& q, cv::Size size) {
+      if (!q.ok || !quad_inside(q.corners_px, size, o.detection.border_margin_px)) return false;
+      for (double sup : q.edge_support)
+        if (sup < kTransferredSideSupport) return false;
+      return true;
+    };
     // Two or more inconsistent corner pairs: the outline found in one image is not the one found
     // in the other (the label in one, its box or a piece of it in the other). Carry each outline
     // through the feature plane into the other image and look for it there with the edge
     // refiner; keep whichever pairing becomes consistent.
-    auto whole_outline = [&](const QuadRefinement& q, cv::Size size, double min_support) {
-      if (!q.ok || !quad_inside(q.corners_px, size, o.detection.border_margin_px)) return false;
-      for (double sup : q.edge_support)
-        if (sup < min_support) return false;
-      return true;
-    };
     if (count_bad() >= 2 && o.refine.edges) {
       std::array<cv::Point2d, 4> guess{};
       bool fixed = false;
       if (transfer_corners(calib, plane, lq.normalised, true, guess)) {
         const QuadRefinement q = refine_quad_edges(rg, guess, calib.M2, calib.D2, edge_options);
-        if (whole_outline(q, rg.size(), kTransferredSideSupport)) {
+        if (whole_outline(q, rg.size())) {
           const auto old_px = right_px;
           const auto old_norm = right_norm;
           right_px = q.corners_px;
@@ -494,7 +496,7 @@ bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const Ref
       }
       if (!fixed && transfer_corners(calib, plane, right_norm, false, guess)) {
         const QuadRefinement q = refine_quad_edges(lg, guess, calib.M1, calib.D1, edge_options);
-        if (whole_outline(q, lg.size(), kTransferredSideSupport)) {
+        if (whole_outline(q, lg.size())) {
           const RefinedQuad old = lq;
           lq.quad.corners_px = q.corners_px;
           lq.normalised = q.corners_normalised;
@@ -522,7 +524,7 @@ bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const Ref
         const cv::Mat& img = into_right ? rg : lg;
         q = refine_quad_edges(img, guess, into_right ? calib.M2 : calib.M1,
                               into_right ? calib.D2 : calib.D1, narrow);
-        return whole_outline(q, img.size(), kTransferredSideSupport);
+        return whole_outline(q, img.size());
       };
       QuadRefinement q;
       if (right_weak_any) {
