@@ -189,13 +189,9 @@ std::vector<LabelBound> label_bounds(const Scene& clean, double noise_sigma) {
   return out;
 }
 
-// A true positive whose size is off by more than this (LabelError::size_error) is the outline of
-// something else around the label, its box top mostly: the scorer matches by centroid only.
-constexpr double kWrongSize = 0.25;
-
 struct MethodStats {
   int truth_visible = 0, tp = 0, fp = 0, scenes_with_truth = 0, best_valid = 0, failed_runs = 0;
-  int wrong_size = 0;  // true positives with size_error > kWrongSize
+  int wrong_size = 0;  // true positives of another outline (other_outline())
   std::vector<double> centroid, distance, normal, in_plane;
   std::vector<double> t_detect, t_match, t_reconstruct, t_refine, t_total;
   // CPU time of the whole process during run() (all threads): unlike wall time it hardly
@@ -436,7 +432,7 @@ int main(int argc, char** argv) {
           st.distance.push_back(e.distance_mm);
           st.normal.push_back(e.normal_deg);
           st.in_plane.push_back(e.in_plane_deg);
-          st.wrong_size += e.size_error > kWrongSize ? 1 : 0;
+          st.wrong_size += other_outline(e) ? 1 : 0;
         }
         st.t_detect.push_back(res.timing.detect_ms);
         st.t_match.push_back(res.timing.match_ms);

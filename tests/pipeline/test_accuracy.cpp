@@ -19,9 +19,7 @@ struct Totals {
   int truth_visible = 0, tp = 0, fp = 0, scenes = 0, best_valid = 0;
   double centroid_sum = 0, normal_sum = 0, in_plane_sum = 0, centroid_max = 0;
   int errors = 0;
-  // True positives whose size is off by more than a quarter: the outline of something else
-  // around the label (its box top), which the scorer, matching by centroid, counts.
-  int other_outline = 0;
+  int other_outline = 0;  // true positives of another outline (testing::other_outline())
   [[nodiscard]] double recall() const { return truth_visible ? double(tp) / truth_visible : 0; }
   /// Recall of the labels reported with their own outline.
   [[nodiscard]] double own_recall() const {
@@ -54,7 +52,7 @@ Totals run_scenes(const RigGeometry& rig, const PipelineOptions& options, std::u
       t.normal_sum += e.normal_deg;
       t.in_plane_sum += e.in_plane_deg;
       t.centroid_max = std::max(t.centroid_max, e.centroid_mm);
-      t.other_outline += e.size_error > 0.25 ? 1 : 0;
+      t.other_outline += testing::other_outline(e) ? 1 : 0;
       ++t.errors;
     }
   }

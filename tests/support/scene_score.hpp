@@ -16,10 +16,15 @@ struct LabelError {
   double distance_mm;   ///< the paper's measure: | |c_est| - |c_true| |
   double normal_deg;    ///< angle between estimated and true z axes
   double in_plane_deg;  ///< angle of the estimated x axis in the true plane, modulo 180 deg
-  /// The larger of |long_est / long_true - 1| and |short_est / short_true - 1|. Over 0.25, the
-  /// outline reported is not the label's: its box top, mostly, which shares its centroid.
+  /// The larger of |long_est / long_true - 1| and |short_est / short_true - 1|. Over
+  /// kOtherOutlineSizeError, see other_outline().
   double size_error;
 };
+
+/// A true positive whose size is off by more than this is the outline of something else around
+/// the label (its box top, mostly, which shares its centroid): the scorer matches by centroid only.
+constexpr double kOtherOutlineSizeError = 0.25;
+inline bool other_outline(const LabelError& e) { return e.size_error > kOtherOutlineSizeError; }
 
 /// Counts and errors of one pipeline run on one scene.
 struct SceneScore {
