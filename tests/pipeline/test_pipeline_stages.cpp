@@ -108,35 +108,34 @@ double quad_gap(const LabelDetections& d, const std::array<cv::Point2d, 4>& trut
   return best;
 }
 
-// A rendered case from the benchmark (paper geometry, scene seed 1004, label 4 in the right
-// image): a label with a printed frame close to its outline and dense print, on its box. MSER gives
-// the box and pieces of the paper; halfway between the box's level and the paper's bright end the
-// narrow paper margin breaks up, so the label is looked for again at a lower threshold.
-TEST_CASE("detector finds a densely printed label inside its box", "[pipeline]") {
-  const auto scene =
-      testing::render_scene(testing::RigGeometry::paper(), testing::SceneOptions{}, 1004);
-  REQUIRE(scene.labels.size() > 4);
-  const auto& truth = scene.labels[4];
-  REQUIRE(truth.fully_visible);
-  LabelDetector det(DetectionOptions{});
-  // Detection-resolution corners of the label, not of its box (its corners are 10+ px away).
-  CHECK(quad_gap(det.detect(scene.right), truth.pose.corners_right_px) < 4.0);
+// Truth label `index` of a rendered scene; the detector tests below need it fully visible.
+const testing::TruthLabel& visible_label(const testing::Scene& scene, size_t index) {
+  REQUIRE(scene.labels.size() > index);
+  REQUIRE(scene.labels[index].fully_visible);
+  return scene.labels[index];
 }
 
-// Label 2 of the same scene, 45 x 28 px at 1.67 m, print over most of it: MSER at half
-// resolution gives its box and nothing inside, so the box is the only quad there. The look inside
-// every kept quad must then find the paper at the lower threshold too (0.5 of the way from the
-// box's level leaves the print as a hole that breaks the paper's outline).
-TEST_CASE("detector finds a densely printed label its box alone stands for", "[pipeline]") {
+// Rendered cases from the benchmark (paper geometry, scene seed 1004), on their boxes; each is
+// found at detection resolution, its corners within 4 px (its box's are 10+ px away).
+TEST_CASE("detector finds densely printed labels inside their boxes", "[pipeline]") {
   const auto scene =
       testing::render_scene(testing::RigGeometry::paper(), testing::SceneOptions{}, 1004);
-  REQUIRE(scene.labels.size() > 2);
-  const auto& truth = scene.labels[2];
-  REQUIRE(truth.fully_visible);
   LabelDetector det(DetectionOptions{});
-  // The box's corners are 18-23 px from the label's.
-  CHECK(quad_gap(det.detect(scene.left), truth.pose.corners_left_px) < 4.0);
-  CHECK(quad_gap(det.detect(scene.right), truth.pose.corners_right_px) < 4.0);
+  const LabelDetections left = det.detect(scene.left), right = det.detect(scene.right);
+
+  // Label 4 in the right image: a printed frame close to its outline and dense print. MSER gives
+  // the box and pieces of the paper; halfway between the box's level and the paper's bright end
+  // the narrow paper margin breaks up, so the label is looked for again at a lower threshold.
+  const auto& framed = visible_label(scene, 4);
+  CHECK(quad_gap(right, framed.pose.corners_right_px) < 4.0);
+
+  // Label 2, 45 x 28 px at 1.67 m, print over most of it: MSER at half resolution gives its box
+  // and nothing inside, so the box is the only quad there. The look inside every kept quad must
+  // then find the paper at the lower threshold too (0.5 of the way from the box's level leaves
+  // the print as a hole that breaks the paper's outline). Its box's corners are 18-23 px away.
+  const auto& alone = visible_label(scene, 2);
+  CHECK(quad_gap(left, alone.pose.corners_left_px) < 4.0);
+  CHECK(quad_gap(right, alone.pose.corners_right_px) < 4.0);
 }
 
 // Scene seed 1010, label 6 (paper geometry): a thin printed frame round dense text and a barcode.
@@ -146,9 +145,7 @@ TEST_CASE("detector finds a densely printed label its box alone stands for", "[p
 TEST_CASE("detector finds a framed, densely printed label at the lowest threshold", "[pipeline]") {
   const auto scene =
       testing::render_scene(testing::RigGeometry::paper(), testing::SceneOptions{}, 1010);
-  REQUIRE(scene.labels.size() > 6);
-  const auto& truth = scene.labels[6];
-  REQUIRE(truth.fully_visible);
+  const auto& truth = visible_label(scene, 6);
   LabelDetector det(DetectionOptions{});
   // The box's corners are 16 px from the label's.
   CHECK(quad_gap(det.detect(scene.left), truth.pose.corners_left_px) < 4.0);
