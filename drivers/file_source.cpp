@@ -7,10 +7,12 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <new>
 #include <opencv2/imgcodecs.hpp>
 #include <sstream>
 
+#include "drivers/image_header.hpp"
 #include "drivers/json_text.hpp"
 
 namespace labelpose::drivers {
@@ -30,13 +32,51 @@ std::string expand_glob(const std::string& pattern, std::vector<std::string>& ou
   return "";
 }
 
-// cv::imread returns an empty Mat for most bad files but throws for some (a header whose size
-// exceeds OpenCV's limits, found by tests/fuzz/fuzz_image), and a decoder may run out of memory.
-// Either would end the camera thread, so both become an empty image with the reason in `why`.
+// The whole file, or "" in `why`'s place with the reason. Larger files than any image the driver
+// reads are refused before they are read.
+std::vector<std::uint8_t> read_file(const std::string& path, std::string& why) {
+  std::error_code ec;
+  const auto bytes = std::filesystem::file_size(path, ec);
+  if (ec) {
+    why = ": " + ec.message();
+    return {};
+  }
+  if (bytes > kMaxImageFileBytes) {
+    why = ": it holds " + std::to_string(bytes) + " bytes, more than the files driver reads (" +
+          std::to_string(kMaxImageFileBytes) + ")";
+    return {};
+  }
+  std::vector<std::uint8_t> data(bytes);
+  std::ifstream in(path, std::ios::binary);
+  if (!in.read(reinterpret_cast<char*>(data.data()), static_cast<std::streamsize>(bytes))) {
+    why = ": cannot read it";
+    return {};
+  }
+  return data;
+}
+
+// The image, or an empty Mat with the reason in `why`. The header is checked first
+// (drivers/image_header.hpp says why OpenCV's own bound is not enough). cv::imdecode returns an
+// empty Mat for most bad data but throws for some, and a decoder may run out of memory; either
+// would end the camera thread, so both become an empty image with the reason.
 cv::Mat read_image(const std::string& path, int mode, std::string& why) {
   why.clear();
+  const std::vector<std::uint8_t> data = read_file(path, why);
+  if (!why.empty()) return {};
+  const auto header = read_image_header(data);
+  if (const auto* e = std::get_if<std::string>(&header)) {
+    why = ": " + *e;
+    return {};
+  }
+  const auto& h = std::get<ImageHeader>(header);
+  if (h.width == 0 || h.height == 0 || h.width * h.height > kMaxImagePixels) {
+    why = ": its " + h.format + " header says " + std::to_string(h.width) + " x " +
+          std::to_string(h.height) + " pixels; the files driver reads 1 to " +
+          std::to_string(kMaxImagePixels) + " pixels";
+    return {};
+  }
   try {
-    return cv::imread(path, mode);
+    return cv::imdecode(data, mode);
   } catch (const cv::Exception& e) {
     why = ": " + e.err;
   } catch (const std::bad_alloc&) {

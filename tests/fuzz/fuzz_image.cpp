@@ -1,7 +1,10 @@
 // SPDX-License-Identifier: Apache-2.0
-// Fuzz target: image files as the files driver (drivers/file_source) reads them, through OpenCV's
-// decoders (cv::imdecode) and the driver's own grab() on a file holding the bytes.
-// The driver may refuse a file (kIo naming it) but must never crash or deliver an empty image.
+// Fuzz target: image files as the files driver (drivers/file_source) reads them: its grab() on a
+// file holding the bytes, through its header check (drivers/image_header) and OpenCV's decoders.
+// The driver may refuse a file (kIo naming it) but must never crash, deliver an empty image or
+// let a decoder allocate more than the image its header check allowed. OpenCV's decoders are not
+// called directly: without the header check they allocate whatever a header claims (2.4 GB for a
+// 44-byte Sun raster file), which is the driver's to prevent, not OpenCV's.
 #include <unistd.h>
 
 #include <cstdint>
@@ -9,10 +12,8 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
-#include <opencv2/imgcodecs.hpp>
 #include <string>
 #include <variant>
-#include <vector>
 
 #include "drivers/file_source.hpp"
 
@@ -43,16 +44,6 @@ const std::filesystem::path& work_dir() {
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   using namespace labelpose::drivers;
-  const std::vector<std::uint8_t> bytes(data, data + size);
-  for (const int mode : {cv::IMREAD_GRAYSCALE, cv::IMREAD_COLOR}) {
-    try {
-      const cv::Mat m = cv::imdecode(bytes, mode);
-      if (!m.empty()) require(m.depth() == CV_8U, "a decoded image that is not 8-bit");
-    } catch (const cv::Exception&) {
-      // OpenCV reports some corrupt files by throwing; the driver must catch it (checked below).
-    }
-  }
-
   const auto path = work_dir() / "pair.png";
   {
     std::ofstream out(path, std::ios::binary | std::ios::trunc);
