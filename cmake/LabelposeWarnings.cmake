@@ -34,7 +34,10 @@ if(NOT LABELPOSE_SANITIZE STREQUAL "")
   target_compile_options(labelpose_build_options INTERFACE $<$<NOT:$<CONFIG:Debug>>:-O1 -g1>)
 endif()
 if(LABELPOSE_SANITIZE STREQUAL "address")
-  target_compile_options(labelpose_build_options INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  # Targets named in LABELPOSE_ASAN_UNINSTRUMENTED compile without ASan and UBSan; see there.
+  target_compile_options(labelpose_build_options INTERFACE
+    "$<$<NOT:$<BOOL:$<TARGET_PROPERTY:LABELPOSE_NO_ASAN>>>:-fsanitize=address,undefined;-fno-sanitize-recover=undefined>"
+    -fno-omit-frame-pointer)
   target_link_options(labelpose_build_options INTERFACE -fsanitize=address,undefined)
 elseif(LABELPOSE_SANITIZE STREQUAL "thread")
   # Targets named in LABELPOSE_TSAN_UNINSTRUMENTED compile without TSan, as OpenCV does; see there.
@@ -69,13 +72,25 @@ endif()
 set(LABELPOSE_TSAN_UNINSTRUMENTED "labelpose_pipeline;labelpose_test_support" CACHE STRING
     "TSan builds: targets compiled without TSan instrumentation (one thread each under TSan)")
 
+# ASan builds: the libraries named here compile without ASan and UBSan instrumentation. The scene
+# renderer of the tests draws every test scene pixel by pixel; it is test code, checked in the
+# plain suite and by the pipeline's tests of what it renders, and instrumenting it only slowed the
+# pipeline's tests under ASan. Its allocations still go through ASan's allocator, so the pipeline
+# reading past an image the renderer made is still caught.
+set(LABELPOSE_ASAN_UNINSTRUMENTED "labelpose_test_support" CACHE STRING
+    "ASan builds: targets compiled without ASan and UBSan instrumentation")
+
 # Third-party headers are included as SYSTEM so their warnings never fail our -Werror build.
 function(labelpose_set_options target)
   target_link_libraries(${target} PRIVATE labelpose_build_options)
-  set(tsan_off FALSE)
+  set(uninstrumented FALSE)
   if(LABELPOSE_SANITIZE STREQUAL "thread" AND target IN_LIST LABELPOSE_TSAN_UNINSTRUMENTED)
     set_target_properties(${target} PROPERTIES LABELPOSE_NO_TSAN ON)
-    set(tsan_off TRUE)
+    set(uninstrumented TRUE)
+  endif()
+  if(LABELPOSE_SANITIZE STREQUAL "address" AND target IN_LIST LABELPOSE_ASAN_UNINSTRUMENTED)
+    set_target_properties(${target} PROPERTIES LABELPOSE_NO_ASAN ON)
+    set(uninstrumented TRUE)
   endif()
   # TSan builds: every program runs OpenCV serially (cmake/tsan_serial_opencv.cpp says why).
   get_target_property(type ${target} TYPE)
@@ -86,7 +101,7 @@ function(labelpose_set_options target)
   endif()
   # The shared precompiled headers (cmake/LabelposePch.cmake), unless the target has its own.
   # (Not for uninstrumented targets: GCC refuses a PCH built with other sanitizer flags.)
-  if(TARGET labelpose_pch AND NOT tsan_off)
+  if(TARGET labelpose_pch AND NOT uninstrumented)
     get_target_property(reuse ${target} PRECOMPILE_HEADERS_REUSE_FROM)
     if(NOT reuse)
       target_precompile_headers(${target} REUSE_FROM labelpose_pch)
