@@ -7,12 +7,10 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
-#include <fstream>
-#include <new>
 #include <opencv2/imgcodecs.hpp>
 #include <sstream>
 
-#include "drivers/image_header.hpp"
+#include "drivers/image_file.hpp"
 #include "drivers/json_text.hpp"
 
 namespace labelpose::drivers {
@@ -30,59 +28,6 @@ std::string expand_glob(const std::string& pattern, std::vector<std::string>& ou
   if (rc != 0 && rc != GLOB_NOMATCH) return "cannot read the directories of '" + pattern + "'";
   std::sort(out.begin(), out.end());
   return "";
-}
-
-// The whole file, or "" in `why`'s place with the reason. Larger files than any image the driver
-// reads are refused before they are read.
-std::vector<std::uint8_t> read_file(const std::string& path, std::string& why) {
-  std::error_code ec;
-  const auto bytes = std::filesystem::file_size(path, ec);
-  if (ec) {
-    why = ": " + ec.message();
-    return {};
-  }
-  if (bytes > kMaxImageFileBytes) {
-    why = ": it holds " + std::to_string(bytes) + " bytes, more than the files driver reads (" +
-          std::to_string(kMaxImageFileBytes) + ")";
-    return {};
-  }
-  std::vector<std::uint8_t> data(bytes);
-  std::ifstream in(path, std::ios::binary);
-  if (!in.read(reinterpret_cast<char*>(data.data()), static_cast<std::streamsize>(bytes))) {
-    why = ": cannot read it";
-    return {};
-  }
-  return data;
-}
-
-// The image, or an empty Mat with the reason in `why`. The header is checked first
-// (drivers/image_header.hpp says why OpenCV's own bound is not enough). cv::imdecode returns an
-// empty Mat for most bad data but throws for some, and a decoder may run out of memory; either
-// would end the camera thread, so both become an empty image with the reason.
-cv::Mat read_image(const std::string& path, int mode, std::string& why) {
-  why.clear();
-  const std::vector<std::uint8_t> data = read_file(path, why);
-  if (!why.empty()) return {};
-  const auto header = read_image_header(data);
-  if (const auto* e = std::get_if<std::string>(&header)) {
-    why = ": " + *e;
-    return {};
-  }
-  const auto& h = std::get<ImageHeader>(header);
-  if (h.width == 0 || h.height == 0 || h.width * h.height > kMaxImagePixels) {
-    why = ": its " + h.format + " header says " + std::to_string(h.width) + " x " +
-          std::to_string(h.height) + " pixels; the files driver reads 1 to " +
-          std::to_string(kMaxImagePixels) + " pixels";
-    return {};
-  }
-  try {
-    return cv::imdecode(data, mode);
-  } catch (const cv::Exception& e) {
-    why = ": " + e.err;
-  } catch (const std::bad_alloc&) {
-    why = ": out of memory while decoding";
-  }
-  return {};
 }
 
 }  // namespace
@@ -181,13 +126,13 @@ GrabResult FileSource::grab(std::chrono::milliseconds /*timeout*/) {
   const int mode = options_.color ? cv::IMREAD_COLOR : cv::IMREAD_GRAYSCALE;
   StereoFrame frame;
   std::string why;
-  frame.left.image = read_image(left_path, mode, why);
+  frame.left.image = read_image_file(left_path, mode, why);
   if (frame.left.image.empty()) {
-    return GrabError{GrabErrorCode::kIo, "files: cannot read image '" + left_path + "'" + why};
+    return GrabError{GrabErrorCode::kIo, "files: cannot read image '" + left_path + "': " + why};
   }
-  frame.right.image = read_image(right_path, mode, why);
+  frame.right.image = read_image_file(right_path, mode, why);
   if (frame.right.image.empty()) {
-    return GrabError{GrabErrorCode::kIo, "files: cannot read image '" + right_path + "'" + why};
+    return GrabError{GrabErrorCode::kIo, "files: cannot read image '" + right_path + "': " + why};
   }
   frame.sequence = ++sequence_;
   frame.left.frame_id = frame.right.frame_id = frame.sequence;

@@ -12,13 +12,6 @@
 
 namespace labelpose::drivers {
 
-/// The largest image the files driver decodes, by its header: 2^27 pixels (134 MP), above every
-/// sensor a bin-picking rig uses, and small enough that decoding it in colour stays well under
-/// 1 GB. A larger header is a corrupt or hostile file; decoding it could take gigabytes.
-inline constexpr std::uint64_t kMaxImagePixels = std::uint64_t{1} << 27;
-/// The largest image file it reads: 1 GiB, above an uncompressed 32-bit BMP of kMaxImagePixels.
-inline constexpr std::uint64_t kMaxImageFileBytes = std::uint64_t{1} << 30;
-
 /// One side of the files driver. YAML: `cameras.left: {glob: "data/sample/*/left.png"}`.
 struct FileCameraOptions {
   /// Shell glob (glob(3)); matches are sorted by name and paired with the other side by order.
@@ -60,7 +53,8 @@ class FileSource : public StereoSource {
   explicit FileSource(FileSourceOptions options);
   /// Lists the files and checks that both sides have the same non-zero count (images are read
   /// at grab time; an unreadable file, one in a format not read (drivers/image_header.hpp) or
-  /// one larger than kMaxImagePixels fails that grab with kIo naming the file).
+  /// one larger than kMaxImagePixels (drivers/image_file.hpp) fails that grab with kIo naming the
+  /// file).
   std::string open() override;
   std::string start() override;
   GrabResult grab(std::chrono::milliseconds timeout) override;

@@ -156,7 +156,7 @@ std::variant<ImageHeader, std::string> read_image_header(std::span<const std::ui
       std::isspace(bytes[2])) {
     return pnm(bytes);
   }
-  return std::string("it is not PNG, JPEG, TIFF, BMP or PNM, the formats the files driver reads");
+  return std::string("it is not PNG, JPEG, TIFF, BMP or PNM, the image formats read here");
 }
 
 }  // namespace labelpose::drivers

@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: Apache-2.0
 // An image file's width and height, read from its header without decoding it, for the formats
-// the files driver reads: PNG, JPEG, TIFF, BMP and PNM (PBM/PGM/PPM).
+// the files driver and the command line read: PNG, JPEG, TIFF, BMP and PNM (PBM/PGM/PPM).
 //
 // Written by hand because OpenCV 4.6 has no header-only read, and its own bound
 // (OPENCV_IO_MAX_IMAGE_PIXELS, 2^30 pixels, read once when the library loads) lets a 44-byte Sun

@@ -4,6 +4,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <string>
 
+#include "drivers/image_file.hpp"
 #include "pipeline/calib_check.hpp"
 #include "pipeline/stereo_calibration.hpp"
 #include "tools/commands.hpp"
@@ -89,10 +90,11 @@ int check_calib_command(const Args& args) {
 
   auto calib = load_stereo_calibration(calib_path);
   if (!calib) return fail(calib.error());
-  const cv::Mat left = cv::imread(left_path, cv::IMREAD_GRAYSCALE);
-  if (left.empty()) return fail(left_path + ": cannot read image");
-  const cv::Mat right = cv::imread(right_path, cv::IMREAD_GRAYSCALE);
-  if (right.empty()) return fail(right_path + ": cannot read image");
+  std::string why;
+  const cv::Mat left = drivers::read_image_file(left_path, cv::IMREAD_GRAYSCALE, why);
+  if (left.empty()) return fail(left_path + ": cannot read image: " + why);
+  const cv::Mat right = drivers::read_image_file(right_path, cv::IMREAD_GRAYSCALE, why);
+  if (right.empty()) return fail(right_path + ": cannot read image: " + why);
   if (left.size() != right.size()) {
     return fail(right_path + ": image size differs from " + left_path);
   }

@@ -8,6 +8,7 @@
 #include <string>
 
 #include "config/pipeline_file.hpp"
+#include "drivers/image_file.hpp"
 #include "pipeline/annotate.hpp"
 #include "pipeline/pipeline.hpp"
 #include "pipeline/result_json.hpp"
@@ -35,8 +36,9 @@ cv::Mat read_image(const std::string& path, const char* which, std::string& erro
     error = std::string(which) + " image " + path + ": no such file";
     return {};
   }
-  cv::Mat img = cv::imread(path, cv::IMREAD_GRAYSCALE);
-  if (img.empty()) error = std::string(which) + " image " + path + ": cannot decode";
+  std::string why;
+  cv::Mat img = drivers::read_image_file(path, cv::IMREAD_GRAYSCALE, why);
+  if (img.empty()) error = std::string(which) + " image " + path + ": " + why;
   return img;
 }
 

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "drivers/file_source.hpp"
+#include "drivers/image_file.hpp"
 #include "grab_ok.hpp"
 #include "temp_dir.hpp"
 

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
-// `labelpose calibrate`, `check-calib` and `handeye` run as a technician would: real pairs,
-// rendered hand-eye captures, and each kind of bad input ending in one stderr line and exit 2.
+// `labelpose calibrate`, `check-calib`, `handeye` and `detect` run as a technician would: real
+// pairs, rendered hand-eye captures, and each kind of bad input ending in one stderr line and
+// exit 2.
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -191,6 +192,39 @@ TEST_CASE("calibrate refuses bad input with one line on stderr and exit 2") {
     CHECK(r.exit_code == 2);
     CHECK(r.err.find("--out calib.xml: XML and compressed files are not read back") !=
           std::string::npos);
+  }
+}
+
+TEST_CASE("detect and check-calib refuse a bad image with one line naming it and exit 2") {
+  TempDir dir("bad_images");
+  const std::string sample = LABELPOSE_SOURCE_DIR "/data/sample";
+  // A real PNG whose header claims 30000 x 30000 pixels (IHDR width and height rewritten), and a
+  // file that is no image at all.
+  std::vector<std::uint8_t> png;
+  REQUIRE(cv::imencode(".png", cv::Mat(48, 64, CV_8UC1, cv::Scalar(200)), png));
+  for (const std::size_t at : {16u, 20u}) {
+    png[at] = 0, png[at + 1] = 0, png[at + 2] = 0x75, png[at + 3] = 0x30;  // 30000, big-endian
+  }
+  std::ofstream(dir / "huge.png", std::ios::binary)
+      .write(reinterpret_cast<const char*>(png.data()), static_cast<std::streamsize>(png.size()));
+  std::ofstream(dir / "text.png") << "not an image\n";
+  const std::string right = sample + "/scene_000/right.png";
+  for (const auto& [name, says] :
+       {std::pair{"huge.png", "its PNG header says 30000 x 30000 pixels"},
+        std::pair{"text.png", "is not PNG, JPEG, TIFF, BMP or PNM"}}) {
+    INFO(name);
+    auto r = run(dir, "detect --calib " + sample + "/calib.yaml --left " + (dir / name) +
+                          " --right " + right);
+    CHECK(r.exit_code == 2);
+    CHECK(lines(r.err) == 1);
+    CHECK(r.err.find(dir / name) != std::string::npos);
+    CHECK(r.err.find(says) != std::string::npos);
+    r = run(dir, "check-calib --board 9x6 --square-mm 25 --calib " + sample + "/calib.yaml" +
+                     " --left " + (dir / name) + " --right " + right);
+    CHECK(r.exit_code == 2);
+    CHECK(lines(r.err) == 1);
+    CHECK(r.err.find(dir / name) != std::string::npos);
+    CHECK(r.err.find(says) != std::string::npos);
   }
 }
 
