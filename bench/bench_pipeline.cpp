@@ -320,16 +320,22 @@ void explain_scene(int index, const Scene& scene, const PipelineResult& res,
     const double tilt = std::acos(std::clamp(view.dot(tl.pose.z_axis), -1.0, 1.0)) * 180 / CV_PI;
     const double side_px = cv::norm(tl.pose.corners_left_px[1] - tl.pose.corners_left_px[0]);
     const double side2_px = cv::norm(tl.pose.corners_left_px[3] - tl.pose.corners_left_px[0]);
+    cv::Point2d at(0, 0);
+    for (const auto& c : tl.pose.corners_left_px) at += 0.25 * c;
+    // The pipeline's own account of an outline it dropped there.
+    std::string dropped = "no left outline there";
+    for (const auto& d : res.dropped) {
+      if (cv::norm(d.centroid_left_px - at) <= 0.3 * std::min(side_px, side2_px)) {
+        dropped = "dropped: " + d.reason;
+        break;
+      }
+    }
     std::printf(
         "scene %d MISS truth %zu: %.0fx%.0f mm, %.0fx%.0f px, tilt %.0f deg, cut %d, "
-        "quad gap L %.1f px R %.1f px, at L(%.0f,%.0f)\n",
+        "quad gap L %.1f px R %.1f px, at L(%.0f,%.0f); %s\n",
         index, t, tl.pose.long_side_mm, tl.pose.short_side_mm, side_px, side2_px, tilt,
         tl.cut_corner_index, nearest_quad(ld, tl.pose.corners_left_px),
-        nearest_quad(rd, tl.pose.corners_right_px),
-        0.25 * (tl.pose.corners_left_px[0].x + tl.pose.corners_left_px[1].x +
-                tl.pose.corners_left_px[2].x + tl.pose.corners_left_px[3].x),
-        0.25 * (tl.pose.corners_left_px[0].y + tl.pose.corners_left_px[1].y +
-                tl.pose.corners_left_px[2].y + tl.pose.corners_left_px[3].y));
+        nearest_quad(rd, tl.pose.corners_right_px), at.x, at.y, dropped.c_str());
   }
   for (size_t d = 0; d < res.labels.size(); ++d) {
     const auto& l = res.labels[d];

@@ -39,6 +39,14 @@ struct StageTimings {
   double total_ms = 0;
 };
 
+/// An outline the left image's detector found (or one recovered there) that is not among the
+/// labels reported, with the check that dropped it: what a technician asks "why not this one?"
+/// with, and what the benchmark explains its misses by.
+struct DroppedCandidate {
+  cv::Point2d centroid_left_px;  ///< distorted (raw image) pixels
+  std::string reason;
+};
+
 /// The result of running the pipeline on one stereo pair. `labels` are ordered by the best-label
 /// strategy: labels[0] is the best one. Zero labels is a normal outcome.
 struct PipelineResult {
@@ -52,6 +60,8 @@ struct PipelineResult {
   /// Labels whose outline the detector found in one image only: found in the other along the
   /// epipolar line and reconstructed (included in `labels`).
   int recovered_labels = 0;
+  /// Left outlines dropped on the way, each with its reason (diagnostics; not in the JSON).
+  std::vector<DroppedCandidate> dropped;
 };
 
 }  // namespace labelpose

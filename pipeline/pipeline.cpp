@@ -253,17 +253,19 @@ struct Pipeline::Impl {
                      std::vector<LabelFeatures>& rf) const;
   // Reconstructs each pair (in parallel; `same_index_only`: only pairs of a left and a right
   // outline at the same index) and appends the poses that pass to `out`; returns how many did.
+  // `left_fate[i]` becomes nullptr for each left outline i reported, the reason for one dropped.
   int reconstruct_pairs(const cv::Mat& lg, const cv::Mat& rg, const std::vector<RefinedQuad>& lq,
                         const std::vector<RefinedQuad>& rq, const std::vector<LabelPair>& pairs,
-                        bool same_index_only, std::vector<LabelPose>& out, double& photo_ms) const;
+                        bool same_index_only, std::vector<LabelPose>& out, double& photo_ms,
+                        std::vector<const char*>& left_fate) const;
   // The outline of a label found in image `from` only, looked for in image `to` (right when
   // `into_right`); false when no whole outline is there.
   bool recover(const cv::Mat& from, const cv::Mat& to, const RefinedQuad& q, bool into_right,
                double z_lo, double z_hi, const std::vector<RefinedQuad>& found_in_to,
                RefinedQuad& out) const;
   bool reconstruct(const cv::Mat& lg, const cv::Mat& rg, const RefinedQuad& lq_in,
-                   const RefinedQuad& rq, const LabelPair& pair, LabelPose& pose,
-                   double& refine_ms) const;
+                   const RefinedQuad& rq, const LabelPair& pair, LabelPose& pose, double& refine_ms,
+                   const char*& why) const;
 };
 
 std::vector<RefinedQuad> Pipeline::Impl::refine(const cv::Mat& gray, const LabelDetections& det,
@@ -329,20 +331,26 @@ int Pipeline::Impl::reconstruct_pairs(const cv::Mat& lg, const cv::Mat& rg,
                                       const std::vector<RefinedQuad>& lq,
                                       const std::vector<RefinedQuad>& rq,
                                       const std::vector<LabelPair>& pairs, bool same_index_only,
-                                      std::vector<LabelPose>& out, double& photo_ms) const {
+                                      std::vector<LabelPose>& out, double& photo_ms,
+                                      std::vector<const char*>& left_fate) const {
   const int np = static_cast<int>(pairs.size());
   std::vector<LabelPose> poses(np);
   std::vector<char> ok(np, 0);
   std::vector<double> refine_ms(np, 0.0);
+  std::vector<const char*> why(np, nullptr);
   parallel(np, options.threads, [&](int i) {
     const LabelPair& p = pairs[i];
     if (same_index_only && p.left != p.right) return;
-    ok[i] = reconstruct(lg, rg, lq[p.left], rq[p.right], p, poses[i], refine_ms[i]) ? 1 : 0;
+    ok[i] = reconstruct(lg, rg, lq[p.left], rq[p.right], p, poses[i], refine_ms[i], why[i]) ? 1 : 0;
   });
   int n = 0;
   for (int i = 0; i < np; ++i) {
     photo_ms += refine_ms[i];
+    if (!ok[i] && left_fate[pairs[i].left] != nullptr) {
+      left_fate[pairs[i].left] = why[i] != nullptr ? why[i] : "dropped in reconstruction";
+    }
     if (!ok[i]) continue;
+    left_fate[pairs[i].left] = nullptr;
     out.push_back(poses[i]);
     ++n;
   }
@@ -389,8 +397,12 @@ bool Pipeline::Impl::recover(const cv::Mat& from, const cv::Mat& to, const Refin
 
 bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const RefinedQuad& lq_in,
                                  const RefinedQuad& rq, const LabelPair& pair, LabelPose& pose,
-                                 double& refine_ms) const {
+                                 double& refine_ms, const char*& why) const {
   const auto& o = options;
+  auto reject = [&why](const char* reason) {
+    why = reason;
+    return false;
+  };
   RefinedQuad lq = lq_in;  // its corners may be re-found below
   const bool fast = o.method == PipelineMethod::fast;
   std::vector<cv::Vec3d> pts;
@@ -403,7 +415,8 @@ bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const Ref
       disp.push_back(m.right_px - m.left_px);
     }
   }
-  if (static_cast<int>(pts.size()) < o.reconstruction.min_plane_points) return false;
+  if (static_cast<int>(pts.size()) < o.reconstruction.min_plane_points)
+    return reject("fewer matched features than a plane needs");
   std::vector<double> zs;
   for (const auto& p : pts) zs.push_back(p[2]);
   std::nth_element(zs.begin(), zs.begin() + zs.size() / 2, zs.end());
@@ -411,7 +424,8 @@ bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const Ref
   const double thr = std::max(
       0.5, o.reconstruction.plane_inlier_sigma * depth_sigma_mm(calib, z_med, kFeatureSigmaPx));
   const PlaneFit feature_fit = fit_plane_robust(pts, thr, o.reconstruction.ransac_iterations);
-  if (!feature_fit.ok || feature_fit.inliers < o.reconstruction.min_plane_points) return false;
+  if (!feature_fit.ok || feature_fit.inliers < o.reconstruction.min_plane_points)
+    return reject("no plane through the matched features");
   Plane plane = feature_fit.plane;
   std::vector<cv::Vec3d> inliers;
   for (const auto& p : pts) {
@@ -512,7 +526,7 @@ bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const Ref
     const bool left_weak = std::count(lq.weak_side.begin(), lq.weak_side.end(), true) > 0;
     const bool right_weak_any = std::count(right_weak.begin(), right_weak.end(), true) > 0;
     for (int k = 0; k < 4; ++k)
-      if (lq.weak_side[k] && right_weak[k]) return false;
+      if (lq.weak_side[k] && right_weak[k]) return reject("the same side weak in both images");
     if (left_weak || right_weak_any) {
       EdgeRefinerOptions narrow = edge_options;
       narrow.search_px = std::min(narrow.search_px, kTransferredBandPx);
@@ -528,12 +542,14 @@ bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const Ref
       };
       QuadRefinement q;
       if (right_weak_any) {
-        if (!refind(true, lq.normalised, q)) return false;
+        if (!refind(true, lq.normalised, q))
+          return reject("its right outline, found again from the left, is not whole");
         right_px = q.corners_px;
         right_norm = q.corners_normalised;
       }
       if (left_weak) {
-        if (!refind(false, right_norm, q)) return false;
+        if (!refind(false, right_norm, q))
+          return reject("its left outline, found again from the right, is not whole");
         lq.quad.corners_px = q.corners_px;
         lq.normalised = q.corners_normalised;
       }
@@ -551,11 +567,13 @@ bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const Ref
         continue;
       }
       cv::Vec3d X;
-      if (!triangulate_midpoint(calib, lq.normalised[k], right_norm[k], X)) return false;
+      if (!triangulate_midpoint(calib, lq.normalised[k], right_norm[k], X))
+        return reject("a corner pair does not triangulate");
       Xc.push_back(X);
       Xc_left.push_back(lq.normalised[k]);
     }
-    if (bad >= 2 && kRejectInconsistentCorners) return false;
+    if (bad >= 2 && kRejectInconsistentCorners)
+      return reject("two or more corner pairs off their epipolar lines");
     cv::Vec3d cc(0, 0, 0);
     for (const auto& X : Xc) cc += X * (1.0 / static_cast<double>(Xc.size()));
     // The four corners' own plane: fitted once here; Xc is only ever cleared after this, so
@@ -588,7 +606,7 @@ bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const Ref
       if (kRejectInconsistentCorners &&
           (!corner_fit.ok ||
            corner_fit.rms_mm > o.reconstruction.plane_inlier_sigma * corner_sigma || !square)) {
-        return false;
+        return reject("its four stereo corners are not a planar right-angled outline");
       }
       if (!corner_fit.ok ||
           corner_fit.rms_mm > o.reconstruction.plane_inlier_sigma * corner_sigma || !square) {
@@ -661,22 +679,24 @@ bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const Ref
       }
       refine_ms += ms_since(t);
     }
-    if (!agrees_with_corners(plane)) return false;
+    if (!agrees_with_corners(plane))
+      return reject("the plane puts its stereo corners elsewhere along their rays");
   }
 
   // A box whose label is hidden (by another box, or turned away) can pass every test above: its
   // cardboard is brighter than the bin and textured enough for SIFT. A label carries print.
   if (fast && print_spread(lg, lq.quad.corners_px) < o.reconstruction.min_print_spread)
-    return false;
+    return reject("too little print: a box, not a label");
   // Something in front of part of the label: the outline tests above may not see it once they
   // accept weak sides, but the two images disagree where it is.
   if (fast) {
     const OcclusionCheck oc = check_occlusion(lg, rg, calib, lq.quad.corners_px, plane,
                                               kDisagreeingGrey, 2.0, left_rays.get());
-    if (oc.ok && oc.worst > kMaxDisagreeingShare) return false;
+    if (oc.ok && oc.worst > kMaxDisagreeingShare)
+      return reject("the two images disagree inside it (occlusion check)");
   }
   std::array<int, 4> order{};
-  if (!pose_from_plane(plane, lq.normalised, pose, order)) return false;
+  if (!pose_from_plane(plane, lq.normalised, pose, order)) return reject("no pose from the plane");
   for (int k = 0; k < 4; ++k) {
     pose.corners_left_px[k] = lq.quad.corners_px[order[k]];
     pose.corners_right_px[k] = right_px[order[k]];
@@ -733,7 +753,11 @@ PipelineResult Pipeline::Impl::run(const cv::Mat& left_in, const cv::Mat& right_
   std::vector<RefinedQuad> rq_all = refine(rg, rd, false);
   std::vector<RefinedQuad> lq, rq;
   for (auto& q : lq_all) {
-    if (q.ok) lq.push_back(std::move(q));
+    if (q.ok) {
+      lq.push_back(std::move(q));
+    } else {
+      res.dropped.push_back({q.quad.centroid_px, "its outline did not refine to four edges"});
+    }
   }
   for (auto& q : rq_all) {
     if (q.ok) rq.push_back(std::move(q));
@@ -768,7 +792,8 @@ PipelineResult Pipeline::Impl::run(const cv::Mat& left_in, const cv::Mat& right_
   // Stages 3 and 4: plane and pose per label pair.
   t = Clock::now();
   double photo_ms = 0;
-  reconstruct_pairs(lg, rg, lq, rq, sm.pairs, false, res.labels, photo_ms);
+  std::vector<const char*> fate(lq.size(), "no right outline shares enough feature matches");
+  reconstruct_pairs(lg, rg, lq, rq, sm.pairs, false, res.labels, photo_ms, fate);
   const int np = static_cast<int>(sm.pairs.size());
   // Labels found in one image only, looked for in the other along their epipolar lines; what is
   // found there is matched and reconstructed like any pair.
@@ -802,21 +827,30 @@ PipelineResult Pipeline::Impl::run(const cv::Mat& left_in, const cv::Mat& right_
       const RefinedQuad& q = job.into_right ? lq[job.index] : rq[job.index];
       // Only a whole, four-cornered outline: a cut corner seen in one image only may as well
       // be an occluder's, which the second image is needed to tell.
-      if (q.quad.cut_corner || std::count(q.weak_side.begin(), q.weak_side.end(), true) > 0) return;
+      if (q.quad.cut_corner || std::count(q.weak_side.begin(), q.weak_side.end(), true) > 0) {
+        if (job.into_right)
+          fate[job.index] = "in the left image only, with a cut corner or a weak side";
+        return;
+      }
       RefinedQuad r;
       if (!recover(job.into_right ? lg : rg, job.into_right ? rg : lg, q, job.into_right, z_lo,
-                   z_hi, job.into_right ? rq : lq, r))
+                   z_hi, job.into_right ? rq : lq, r)) {
+        if (job.into_right)
+          fate[job.index] = "in the left image only; no whole outline along its epipolar line";
         return;
+      }
       found[k] = std::move(r);
       found_ok[k] = 1;
     });
     // Each recovered outline with the outline it came from: features, matching, reconstruction.
     std::vector<RefinedQuad> nl, nr;
+    std::vector<int> nl_from;  // index into lq, or -1 for an outline recovered in the left image
     for (size_t k = 0; k < jobs.size(); ++k) {
       if (!found_ok[k]) continue;
       const Job& job = jobs[k];
       nl.push_back(job.into_right ? lq[job.index] : found[k]);
       nr.push_back(job.into_right ? found[k] : rq[job.index]);
+      nl_from.push_back(job.into_right ? job.index : -1);
     }
     if (!nl.empty()) {
       std::vector<LabelQuad> nlq, nrq;
@@ -827,9 +861,20 @@ PipelineResult Pipeline::Impl::run(const cv::Mat& left_in, const cv::Mat& right_
       const StereoMatches nsm =
           match_labels(nlq, nlf, nrq, nrf, calib, options.matching, false, options.threads);
       // Only each outline with the one it was found from.
+      std::vector<const char*> nfate(nl.size(), "recovered, but not matched to its other outline");
       res.recovered_labels =
-          reconstruct_pairs(lg, rg, nl, nr, nsm.pairs, true, res.labels, photo_ms);
+          reconstruct_pairs(lg, rg, nl, nr, nsm.pairs, true, res.labels, photo_ms, nfate);
+      for (size_t k = 0; k < nl.size(); ++k) {
+        if (nl_from[k] >= 0) {
+          fate[nl_from[k]] = nfate[k];
+        } else if (nfate[k] != nullptr) {
+          res.dropped.push_back({nl[k].quad.centroid_px, nfate[k]});
+        }
+      }
     }
+  }
+  for (size_t i = 0; i < lq.size(); ++i) {
+    if (fate[i] != nullptr) res.dropped.push_back({lq[i].quad.centroid_px, fate[i]});
   }
   res.timing.reconstruct_ms = ms_since(t);
   // Photometric work ran inside reconstruction (in parallel); report it under refine as the

@@ -58,6 +58,11 @@ void print_summary(const PipelineResult& r) {
         l.centroid_mm[2], l.z_axis[0], l.z_axis[1], l.z_axis[2], l.long_side_mm, l.short_side_mm,
         l.matches, l.plane_rms_mm, l.cut_corner ? "  cut corner" : "");
   }
+  // Why an outline the technician sees in the left image is not a label above.
+  for (const auto& d : r.dropped) {
+    std::printf("  dropped at (%.0f, %.0f) px left: %s\n", d.centroid_left_px.x,
+                d.centroid_left_px.y, d.reason.c_str());
+  }
 }
 
 }  // namespace

@@ -3,6 +3,8 @@
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <opencv2/imgproc.hpp>
+#include <string>
+#include <vector>
 
 #include "pipeline/label_detector.hpp"
 #include "pipeline/pipeline.hpp"
@@ -116,4 +118,37 @@ TEST_CASE("pipeline: a label the right image's detector misses is found along it
   CHECK(cv::norm(r.labels[0].centroid_mm - truth.pose.centroid_mm) < 1.0);
   CHECK(angle_deg(r.labels[0].z_axis, truth.pose.z_axis) < 1.5);
   CHECK(r.labels[0].long_side_mm == Approx(truth.pose.long_side_mm).margin(1.5));
+}
+
+TEST_CASE("pipeline: a left outline not reported is in `dropped` with the check that dropped it",
+          "[pipeline][end_to_end]") {
+  const RigGeometry rig = RigGeometry::close();
+  SceneOptions so;
+  so.allow_border_labels = false;
+  Scene scene = render_scene(rig, so, {{{-150, -60, 820}, {0.1, 0.05, -1}, 20, 120, 80}}, 7);
+  REQUIRE(scene.labels.size() == 1);
+  cv::Point2d centre(0, 0);
+  for (const auto& p : scene.labels[0].pose.corners_left_px) centre += 0.25 * p;
+  auto pipeline = Pipeline::create(scene.calib, PipelineOptions{});
+  REQUIRE(pipeline.ok());
+  auto dropped_here = [&](const PipelineResult& r) {
+    std::vector<std::string> reasons;
+    for (const auto& d : r.dropped)
+      if (cv::norm(d.centroid_left_px - centre) < 10) reasons.push_back(d.reason);
+    return reasons;
+  };
+  // Reported: not dropped.
+  PipelineResult r = pipeline->run(scene.left, scene.right);
+  REQUIRE(r.ok);
+  REQUIRE(r.labels.size() == 1);
+  CHECK(dropped_here(r).empty());
+  // The right camera sees a plain grey wall: the label is in the left image only, and nothing
+  // along its epipolar line in the right image is its outline.
+  const cv::Mat wall(scene.right.size(), CV_8UC1, cv::Scalar(120));
+  r = pipeline->run(scene.left, wall);
+  REQUIRE(r.ok);
+  CHECK(r.labels.empty());
+  const auto reasons = dropped_here(r);
+  REQUIRE(reasons.size() == 1);
+  CHECK_THAT(reasons[0], Catch::Contains("left image only"));
 }
