@@ -487,35 +487,45 @@ bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const Ref
         if (sup < kTransferredSideSupport) return false;
       return true;
     };
+    // Where an outline is carried over from the other image through the plane, the edge refiner
+    // searches a narrow band around it.
+    EdgeRefinerOptions narrow = edge_options;
+    narrow.search_px = std::min(narrow.search_px, kTransferredBandPx);
     // Two or more inconsistent corner pairs: the outline found in one image is not the one found
-    // in the other (the label in one, its box or a piece of it in the other). Carry each outline
-    // through the feature plane into the other image and look for it there with the edge
-    // refiner; keep whichever pairing becomes consistent.
+    // in the other (the label in one, its box or a piece of it in the other), or one image's edge
+    // fit took another edge for a side (print by the outline). Carry each outline through the
+    // feature plane into the other image and look for it there with the edge refiner; keep
+    // whichever pairing becomes consistent. The full search band first (a box's outline is far
+    // from its label's), then the narrow band (another edge close by pulls a full-band fit).
     if (count_bad() >= 2 && o.refine.edges) {
       std::array<cv::Point2d, 4> guess{};
       bool fixed = false;
-      if (transfer_corners(calib, plane, lq.normalised, true, guess)) {
-        const QuadRefinement q = refine_quad_edges(rg, guess, calib.M2, calib.D2, edge_options);
-        if (whole_outline(q, rg.size())) {
-          const auto old_px = right_px;
-          const auto old_norm = right_norm;
-          right_px = q.corners_px;
-          right_norm = q.corners_normalised;
-          fixed = count_bad() < 2;
-          if (!fixed) {
-            right_px = old_px;
-            right_norm = old_norm;
+      const std::array<const EdgeRefinerOptions*, 2> bands{&edge_options, &narrow};
+      for (const EdgeRefinerOptions* eo : bands) {
+        if (!fixed && transfer_corners(calib, plane, lq.normalised, true, guess)) {
+          const QuadRefinement q = refine_quad_edges(rg, guess, calib.M2, calib.D2, *eo);
+          if (whole_outline(q, rg.size())) {
+            const auto old_px = right_px;
+            const auto old_norm = right_norm;
+            right_px = q.corners_px;
+            right_norm = q.corners_normalised;
+            fixed = count_bad() < 2;
+            if (!fixed) {
+              right_px = old_px;
+              right_norm = old_norm;
+            }
           }
         }
-      }
-      if (!fixed && transfer_corners(calib, plane, right_norm, false, guess)) {
-        const QuadRefinement q = refine_quad_edges(lg, guess, calib.M1, calib.D1, edge_options);
-        if (whole_outline(q, lg.size())) {
-          const RefinedQuad old = lq;
-          lq.quad.corners_px = q.corners_px;
-          lq.normalised = q.corners_normalised;
-          lq.quad.cut_corner = rq.quad.cut_corner;
-          if (count_bad() >= 2) lq = old;
+        if (!fixed && transfer_corners(calib, plane, right_norm, false, guess)) {
+          const QuadRefinement q = refine_quad_edges(lg, guess, calib.M1, calib.D1, *eo);
+          if (whole_outline(q, lg.size())) {
+            const RefinedQuad old = lq;
+            lq.quad.corners_px = q.corners_px;
+            lq.normalised = q.corners_normalised;
+            lq.quad.cut_corner = rq.quad.cut_corner;
+            fixed = count_bad() < 2;
+            if (!fixed) lq = old;
+          }
         }
       }
     }
@@ -528,8 +538,6 @@ bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const Ref
     for (int k = 0; k < 4; ++k)
       if (lq.weak_side[k] && right_weak[k]) return reject("the same side weak in both images");
     if (left_weak || right_weak_any) {
-      EdgeRefinerOptions narrow = edge_options;
-      narrow.search_px = std::min(narrow.search_px, kTransferredBandPx);
       // The outline in one image found again from the other's; it must come out whole.
       auto refind = [&](bool into_right, const std::array<cv::Point2d, 4>& from_normalised,
                         QuadRefinement& q) {

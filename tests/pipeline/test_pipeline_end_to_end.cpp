@@ -152,3 +152,28 @@ TEST_CASE("pipeline: a left outline not reported is in `dropped` with the check 
   REQUIRE(reasons.size() == 1);
   CHECK_THAT(reasons[0], Catch::Contains("left image only"));
 }
+
+// Bench scene 19 of seed 1 (paper geometry), label 4: 79 x 48 mm, 46 x 28 px, the detector's
+// quads within 1.2 px of the truth in both images, but one image's edge fit took another edge,
+// 3-4 px off, for one side. Two corner pairs then broke the epipolar constraint, and the full-band
+// fit from the other image's outline took the same edge again; the narrow band does not.
+TEST_CASE("pipeline: a side fitted to a nearby edge is found again in the narrow band",
+          "[pipeline][end_to_end]") {
+  const Scene scene = render_scene(RigGeometry::paper(), SceneOptions{}, 1019);
+  REQUIRE(scene.labels.size() > 4);
+  const TruthLabel& truth = scene.labels[4];
+  REQUIRE(truth.fully_visible);
+  auto pipeline = Pipeline::create(scene.calib, PipelineOptions{});
+  REQUIRE(pipeline.ok());
+  const PipelineResult r = pipeline->run(scene.left, scene.right);
+  REQUIRE(r.ok);
+  const LabelPose* found = nullptr;
+  for (const auto& l : r.labels)
+    if (cv::norm(l.centroid_mm - truth.pose.centroid_mm) < 0.3 * truth.pose.short_side_mm)
+      found = &l;
+  REQUIRE(found != nullptr);
+  // Within the paper geometry's accuracy bars (4 mm, 8 degrees), and its own outline.
+  CHECK(cv::norm(found->centroid_mm - truth.pose.centroid_mm) < 4.0);
+  CHECK(angle_deg(found->z_axis, truth.pose.z_axis) < 8.0);
+  CHECK(found->long_side_mm == Approx(truth.pose.long_side_mm).margin(5.0));
+}
