@@ -53,6 +53,14 @@ void check_scene(const std::vector<LabelSpec>& specs, std::uint64_t seed) {
   }
 }
 
+// One label at the close geometry, tilted a little, alone on its box.
+Scene one_tilted_label() {
+  SceneOptions so;
+  so.allow_border_labels = false;
+  return render_scene(RigGeometry::close(), so, {{{-150, -60, 820}, {0.1, 0.05, -1}, 20, 120, 80}},
+                      7);
+}
+
 }  // namespace
 
 TEST_CASE("pipeline: a frontal label at the close geometry", "[pipeline][end_to_end]") {
@@ -88,10 +96,7 @@ TEST_CASE("pipeline: paper method runs on the same scene", "[pipeline][end_to_en
 
 TEST_CASE("pipeline: a label the right image's detector misses is found along its epipolar line",
           "[pipeline][end_to_end]") {
-  const RigGeometry rig = RigGeometry::close();
-  SceneOptions so;
-  so.allow_border_labels = false;
-  Scene scene = render_scene(rig, so, {{{-150, -60, 820}, {0.1, 0.05, -1}, 20, 120, 80}}, 7);
+  Scene scene = one_tilted_label();
   REQUIRE(scene.labels.size() == 1);
   const TruthLabel& truth = scene.labels[0];
   // In the right image a bright bar leaves one corner for a bright square: the label's region
@@ -122,10 +127,7 @@ TEST_CASE("pipeline: a label the right image's detector misses is found along it
 
 TEST_CASE("pipeline: a left outline not reported is in `dropped` with the check that dropped it",
           "[pipeline][end_to_end]") {
-  const RigGeometry rig = RigGeometry::close();
-  SceneOptions so;
-  so.allow_border_labels = false;
-  Scene scene = render_scene(rig, so, {{{-150, -60, 820}, {0.1, 0.05, -1}, 20, 120, 80}}, 7);
+  Scene scene = one_tilted_label();
   REQUIRE(scene.labels.size() == 1);
   cv::Point2d centre(0, 0);
   for (const auto& p : scene.labels[0].pose.corners_left_px) centre += 0.25 * p;
