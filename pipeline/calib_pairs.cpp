@@ -38,10 +38,18 @@ int BoardPairs::found_count() const {
       std::count_if(pairs.begin(), pairs.end(), [](auto& p) { return p.found; }));
 }
 
-Result<BoardPairs> find_board_pairs(
-    const std::string& left_glob, const std::string& right_glob, const cv::Size& inner_corners,
-    const CornerDetectionOptions& detection,
-    const std::function<void(int, int, const BoardPair&)>& progress) {
+Result<BoardPairs> find_board_pairs(const std::string& left_glob, const std::string& right_glob,
+                                    const cv::Size& inner_corners,
+                                    const CornerDetectionOptions& detection,
+                                    const std::function<void(int, int, const BoardPair&)>& progress,
+                                    const GrayImageReader& read) {
+  auto read_gray = [&read](const std::string& path, std::string& why) {
+    if (read) return read(path, why);
+    cv::Mat image = cv::imread(path, cv::IMREAD_GRAYSCALE);
+    why.clear();
+    return image;
+  };
+  std::string why;
   const auto lefts = expand_glob(left_glob);
   const auto rights = expand_glob(right_glob);
   if (lefts.empty()) return Error{"--left '" + left_glob + "' matches no file"};
@@ -57,10 +65,12 @@ Result<BoardPairs> find_board_pairs(
     p.left_path = lefts[static_cast<size_t>(i)];
     p.right_path = rights[static_cast<size_t>(i)];
     p.corners.name = std::filesystem::path(p.left_path).filename().string();
-    const cv::Mat left = cv::imread(p.left_path, cv::IMREAD_GRAYSCALE);
-    if (left.empty()) return Error{p.left_path + ": cannot read image"};
-    const cv::Mat right = cv::imread(p.right_path, cv::IMREAD_GRAYSCALE);
-    if (right.empty()) return Error{p.right_path + ": cannot read image"};
+    const cv::Mat left = read_gray(p.left_path, why);
+    if (left.empty())
+      return Error{p.left_path + ": cannot read image" + (why.empty() ? "" : ": " + why)};
+    const cv::Mat right = read_gray(p.right_path, why);
+    if (right.empty())
+      return Error{p.right_path + ": cannot read image" + (why.empty() ? "" : ": " + why)};
     if (left.size() != right.size()) {
       return Error{p.right_path + ": image size " + std::to_string(right.cols) + "x" +
                    std::to_string(right.rows) + " differs from its left image's " +

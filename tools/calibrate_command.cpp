@@ -197,14 +197,16 @@ int calibrate_command(const Args& args) {
   ChessboardSpec board{a.board, a.square_mm};
   if (auto s = board.validate(); !s) return fail(s.error());
 
-  auto pairs =
-      find_board_pairs(a.left, a.right, a.board, a.detection, [](int i, int n, const BoardPair& p) {
+  auto pairs = find_board_pairs(
+      a.left, a.right, a.board, a.detection,
+      [](int i, int n, const BoardPair& p) {
         std::printf("[%d/%d] %s + %s: %s\n", i + 1, n,
                     std::filesystem::path(p.left_path).filename().c_str(),
                     std::filesystem::path(p.right_path).filename().c_str(),
                     p.found ? "board found" : ("skipped, " + p.skipped_reason).c_str());
         std::fflush(stdout);
-      });
+      },
+      read_gray_image);
   if (!pairs) return fail(pairs.error());
   const int found = pairs->found_count();
   if (found == 0) {

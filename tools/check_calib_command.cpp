@@ -4,7 +4,6 @@
 #include <opencv2/imgcodecs.hpp>
 #include <string>
 
-#include "drivers/image_file.hpp"
 #include "pipeline/calib_check.hpp"
 #include "pipeline/stereo_calibration.hpp"
 #include "tools/commands.hpp"
@@ -91,9 +90,9 @@ int check_calib_command(const Args& args) {
   auto calib = load_stereo_calibration(calib_path);
   if (!calib) return fail(calib.error());
   std::string why;
-  const cv::Mat left = drivers::read_image_file(left_path, cv::IMREAD_GRAYSCALE, why);
+  const cv::Mat left = read_gray_image(left_path, why);
   if (left.empty()) return fail(left_path + ": cannot read image: " + why);
-  const cv::Mat right = drivers::read_image_file(right_path, cv::IMREAD_GRAYSCALE, why);
+  const cv::Mat right = read_gray_image(right_path, why);
   if (right.empty()) return fail(right_path + ": cannot read image: " + why);
   if (left.size() != right.size()) {
     return fail(right_path + ": image size differs from " + left_path);

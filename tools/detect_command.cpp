@@ -8,7 +8,6 @@
 #include <string>
 
 #include "config/pipeline_file.hpp"
-#include "drivers/image_file.hpp"
 #include "pipeline/annotate.hpp"
 #include "pipeline/pipeline.hpp"
 #include "pipeline/result_json.hpp"
@@ -37,7 +36,7 @@ cv::Mat read_image(const std::string& path, const char* which, std::string& erro
     return {};
   }
   std::string why;
-  cv::Mat img = drivers::read_image_file(path, cv::IMREAD_GRAYSCALE, why);
+  cv::Mat img = read_gray_image(path, why);
   if (img.empty()) error = std::string(which) + " image " + path + ": " + why;
   return img;
 }

@@ -102,12 +102,14 @@ int handeye_command(const Args& args) {
   if (!loaded_poses) return fail(loaded_poses.error());
   const std::vector<RigidTransform>& poses = *loaded_poses;
 
-  auto pairs =
-      find_board_pairs(left_glob, right_glob, *size, {}, [](int i, int n, const BoardPair& p) {
+  auto pairs = find_board_pairs(
+      left_glob, right_glob, *size, {},
+      [](int i, int n, const BoardPair& p) {
         std::printf("[%d/%d] %s: %s\n", i + 1, n, p.corners.name.c_str(),
                     p.found ? "board found" : ("skipped, " + p.skipped_reason).c_str());
         std::fflush(stdout);
-      });
+      },
+      read_gray_image);
   if (!pairs) return fail(pairs.error());
   if (pairs->pairs.size() != poses.size()) {
     return fail(poses_path + " lists " + std::to_string(poses.size()) +

@@ -172,6 +172,27 @@ TEST_CASE("calibrate refuses bad input with one line on stderr and exit 2") {
     CHECK(r.exit_code == 2);
     CHECK(lines(r.err) == 1);
     CHECK(r.err.find("left02.jpg: cannot read image") != std::string::npos);
+    CHECK(r.err.find("not PNG, JPEG, TIFF, BMP or PNM") != std::string::npos);
+  }
+  SECTION("an image whose header claims 30000 x 30000 pixels") {
+    TempDir dir("huge");
+    for (auto id : {"01", "02", "03"}) copy_pair(id, dir);
+    // A real JPEG with its frame header's height and width rewritten.
+    std::ifstream in(kData + "/left02.jpg", std::ios::binary);
+    std::vector<char> jpg((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    std::size_t sof = 2;
+    while (sof + 8 < jpg.size() && !(static_cast<unsigned char>(jpg[sof]) == 0xFF &&
+                                     (static_cast<unsigned char>(jpg[sof + 1]) & 0xFC) == 0xC0))
+      ++sof;
+    REQUIRE(sof + 8 < jpg.size());
+    for (const std::size_t at : {sof + 5, sof + 7}) jpg[at] = 0x75, jpg[at + 1] = 0x30;
+    std::ofstream(dir / "left02.jpg", std::ios::binary | std::ios::trunc)
+        .write(jpg.data(), static_cast<std::streamsize>(jpg.size()));
+    const auto r = run(dir, calibrate_args(dir));
+    CHECK(r.exit_code == 2);
+    CHECK(lines(r.err) == 1);
+    CHECK(r.err.find("left02.jpg: cannot read image: its JPEG header says 30000 x 30000") !=
+          std::string::npos);
   }
   SECTION("globs that match nothing or unequal counts, and bad options") {
     TempDir dir("globs");
