@@ -491,6 +491,17 @@ bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const Ref
     // searches a narrow band around it.
     EdgeRefinerOptions narrow = edge_options;
     narrow.search_px = std::min(narrow.search_px, kTransferredBandPx);
+    // The outline in one image found again from the other's: carried through the feature plane
+    // and fitted there with `band`; true when it comes out whole.
+    auto refind = [&](bool into_right, const std::array<cv::Point2d, 4>& from_normalised,
+                      const EdgeRefinerOptions& band, QuadRefinement& q) {
+      std::array<cv::Point2d, 4> guess{};
+      if (!transfer_corners(calib, plane, from_normalised, into_right, guess)) return false;
+      const cv::Mat& img = into_right ? rg : lg;
+      q = refine_quad_edges(img, guess, into_right ? calib.M2 : calib.M1,
+                            into_right ? calib.D2 : calib.D1, band);
+      return whole_outline(q, img.size());
+    };
     // Two or more inconsistent corner pairs: the outline found in one image is not the one found
     // in the other (the label in one, its box or a piece of it in the other), or one image's edge
     // fit took another edge for a side (print by the outline). Carry each outline through the
@@ -498,34 +509,28 @@ bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const Ref
     // whichever pairing becomes consistent. The full search band first (a box's outline is far
     // from its label's), then the narrow band (another edge close by pulls a full-band fit).
     if (count_bad() >= 2 && o.refine.edges) {
-      std::array<cv::Point2d, 4> guess{};
       bool fixed = false;
       const std::array<const EdgeRefinerOptions*, 2> bands{&edge_options, &narrow};
-      for (const EdgeRefinerOptions* eo : bands) {
-        if (!fixed && transfer_corners(calib, plane, lq.normalised, true, guess)) {
-          const QuadRefinement q = refine_quad_edges(rg, guess, calib.M2, calib.D2, *eo);
-          if (whole_outline(q, rg.size())) {
-            const auto old_px = right_px;
-            const auto old_norm = right_norm;
-            right_px = q.corners_px;
-            right_norm = q.corners_normalised;
-            fixed = count_bad() < 2;
-            if (!fixed) {
-              right_px = old_px;
-              right_norm = old_norm;
-            }
+      for (const EdgeRefinerOptions* band : bands) {
+        QuadRefinement q;
+        if (!fixed && refind(true, lq.normalised, *band, q)) {
+          const auto old_px = right_px;
+          const auto old_norm = right_norm;
+          right_px = q.corners_px;
+          right_norm = q.corners_normalised;
+          fixed = count_bad() < 2;
+          if (!fixed) {
+            right_px = old_px;
+            right_norm = old_norm;
           }
         }
-        if (!fixed && transfer_corners(calib, plane, right_norm, false, guess)) {
-          const QuadRefinement q = refine_quad_edges(lg, guess, calib.M1, calib.D1, *eo);
-          if (whole_outline(q, lg.size())) {
-            const RefinedQuad old = lq;
-            lq.quad.corners_px = q.corners_px;
-            lq.normalised = q.corners_normalised;
-            lq.quad.cut_corner = rq.quad.cut_corner;
-            fixed = count_bad() < 2;
-            if (!fixed) lq = old;
-          }
+        if (!fixed && refind(false, right_norm, *band, q)) {
+          const RefinedQuad old = lq;
+          lq.quad.corners_px = q.corners_px;
+          lq.normalised = q.corners_normalised;
+          lq.quad.cut_corner = rq.quad.cut_corner;
+          fixed = count_bad() < 2;
+          if (!fixed) lq = old;
         }
       }
     }
@@ -538,25 +543,15 @@ bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const Ref
     for (int k = 0; k < 4; ++k)
       if (lq.weak_side[k] && right_weak[k]) return reject("the same side weak in both images");
     if (left_weak || right_weak_any) {
-      // The outline in one image found again from the other's; it must come out whole.
-      auto refind = [&](bool into_right, const std::array<cv::Point2d, 4>& from_normalised,
-                        QuadRefinement& q) {
-        std::array<cv::Point2d, 4> guess{};
-        if (!transfer_corners(calib, plane, from_normalised, into_right, guess)) return false;
-        const cv::Mat& img = into_right ? rg : lg;
-        q = refine_quad_edges(img, guess, into_right ? calib.M2 : calib.M1,
-                              into_right ? calib.D2 : calib.D1, narrow);
-        return whole_outline(q, img.size());
-      };
       QuadRefinement q;
       if (right_weak_any) {
-        if (!refind(true, lq.normalised, q))
+        if (!refind(true, lq.normalised, narrow, q))
           return reject("its right outline, found again from the left, is not whole");
         right_px = q.corners_px;
         right_norm = q.corners_normalised;
       }
       if (left_weak) {
-        if (!refind(false, right_norm, q))
+        if (!refind(false, right_norm, narrow, q))
           return reject("its left outline, found again from the right, is not whole");
         lq.quad.corners_px = q.corners_px;
         lq.normalised = q.corners_normalised;
