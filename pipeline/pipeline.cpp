@@ -491,16 +491,35 @@ bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const Ref
     // searches a narrow band around it.
     EdgeRefinerOptions narrow = edge_options;
     narrow.search_px = std::min(narrow.search_px, kTransferredBandPx);
+    // The plane of the four corner pairs as the detector found them. At 1.5 m with a 50 mm
+    // baseline the feature plane of a small label rests on a few matches with some 13 mm of
+    // depth noise each: carried through it, an outline can land several pixels or more from the
+    // edges, beyond the band. Four corners 0.15 px sharp pin the plane better, unless one of the
+    // sides is wrong: they are the second way across, not the first.
+    PlaneFit corners_as_found;
+    {
+      std::vector<cv::Vec3d> X4;
+      for (int k = 0; k < 4; ++k) {
+        cv::Vec3d X;
+        if (triangulate_midpoint(calib, lq.normalised[k], right_norm[k], X)) X4.push_back(X);
+      }
+      if (X4.size() == 4) corners_as_found = fit_plane_lsq(X4, {});
+    }
     // The outline in one image found again from the other's: carried through the feature plane
-    // and fitted there with `band`; true when it comes out whole.
+    // (then, if it does not come out whole, through the corners' plane) and fitted there with
+    // `band`; true when it comes out whole.
     auto refind = [&](bool into_right, const std::array<cv::Point2d, 4>& from_normalised,
                       const EdgeRefinerOptions& band, QuadRefinement& q) {
-      std::array<cv::Point2d, 4> guess{};
-      if (!transfer_corners(calib, plane, from_normalised, into_right, guess)) return false;
       const cv::Mat& img = into_right ? rg : lg;
-      q = refine_quad_edges(img, guess, into_right ? calib.M2 : calib.M1,
-                            into_right ? calib.D2 : calib.D1, band);
-      return whole_outline(q, img.size());
+      for (const Plane* via : {&plane, corners_as_found.ok ? &corners_as_found.plane : nullptr}) {
+        std::array<cv::Point2d, 4> guess{};
+        if (via == nullptr || !transfer_corners(calib, *via, from_normalised, into_right, guess))
+          continue;
+        q = refine_quad_edges(img, guess, into_right ? calib.M2 : calib.M1,
+                              into_right ? calib.D2 : calib.D1, band);
+        if (whole_outline(q, img.size())) return true;
+      }
+      return false;
     };
     // Two or more inconsistent corner pairs: the outline found in one image is not the one found
     // in the other (the label in one, its box or a piece of it in the other), or one image's edge

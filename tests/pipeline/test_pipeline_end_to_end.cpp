@@ -61,6 +61,29 @@ Scene one_tilted_label() {
                       7);
 }
 
+// Bench scene `scene_seed` (bench_pipeline's seed * 1000 + scene, paper geometry): the label at
+// index `label` is reported, within the paper geometry's accuracy bars (4 mm, 8 degrees), with
+// its own outline.
+void check_bench_label(std::uint64_t scene_seed, size_t label) {
+  const Scene scene = render_scene(RigGeometry::paper(), SceneOptions{}, scene_seed);
+  REQUIRE(scene.labels.size() > label);
+  const TruthLabel& truth = scene.labels[label];
+  REQUIRE(truth.fully_visible);
+  auto pipeline = Pipeline::create(scene.calib, PipelineOptions{});
+  REQUIRE(pipeline.ok());
+  const PipelineResult r = pipeline->run(scene.left, scene.right);
+  REQUIRE(r.ok);
+  const LabelPose* found = nullptr;
+  for (const auto& l : r.labels)
+    if (cv::norm(l.centroid_mm - truth.pose.centroid_mm) < 0.3 * truth.pose.short_side_mm)
+      found = &l;
+  REQUIRE(found != nullptr);
+  CHECK(cv::norm(found->centroid_mm - truth.pose.centroid_mm) < 4.0);
+  CHECK(angle_deg(found->z_axis, truth.pose.z_axis) < 8.0);
+  CHECK(found->long_side_mm == Approx(truth.pose.long_side_mm).margin(5.0));
+  CHECK(found->short_side_mm == Approx(truth.pose.short_side_mm).margin(5.0));
+}
+
 }  // namespace
 
 TEST_CASE("pipeline: a frontal label at the close geometry", "[pipeline][end_to_end]") {
@@ -161,21 +184,14 @@ TEST_CASE("pipeline: a left outline not reported is in `dropped` with the check 
 // fit from the other image's outline took the same edge again; the narrow band does not.
 TEST_CASE("pipeline: a side fitted to a nearby edge is found again in the narrow band",
           "[pipeline][end_to_end]") {
-  const Scene scene = render_scene(RigGeometry::paper(), SceneOptions{}, 1019);
-  REQUIRE(scene.labels.size() > 4);
-  const TruthLabel& truth = scene.labels[4];
-  REQUIRE(truth.fully_visible);
-  auto pipeline = Pipeline::create(scene.calib, PipelineOptions{});
-  REQUIRE(pipeline.ok());
-  const PipelineResult r = pipeline->run(scene.left, scene.right);
-  REQUIRE(r.ok);
-  const LabelPose* found = nullptr;
-  for (const auto& l : r.labels)
-    if (cv::norm(l.centroid_mm - truth.pose.centroid_mm) < 0.3 * truth.pose.short_side_mm)
-      found = &l;
-  REQUIRE(found != nullptr);
-  // Within the paper geometry's accuracy bars (4 mm, 8 degrees), and its own outline.
-  CHECK(cv::norm(found->centroid_mm - truth.pose.centroid_mm) < 4.0);
-  CHECK(angle_deg(found->z_axis, truth.pose.z_axis) < 8.0);
-  CHECK(found->long_side_mm == Approx(truth.pose.long_side_mm).margin(5.0));
+  check_bench_label(1019, 4);
+}
+
+// Bench scene 16 of seed 1 (paper geometry), label 8: 71 x 43 mm, 36 x 30 px, tilted 49 degrees,
+// the detector's quads within 1.4 px of the truth in both images, one right side weak. Its nine
+// feature matches make a plane that carried the left outline 18 px from the right one, outside
+// the narrow band; the plane of the four stereo corners carries it within it.
+TEST_CASE("pipeline: an outline the feature plane carries astray is found through its corners",
+          "[pipeline][end_to_end]") {
+  check_bench_label(1016, 8);
 }
