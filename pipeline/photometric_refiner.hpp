@@ -49,8 +49,12 @@ struct PhotometricRefinerOptions {
   int saturation_grey = 250;
   /// Results farther than this from the initial plane at the label centre fail (mm along the ray).
   double max_depth_change_mm = 60;
-  /// Results whose normal turned more than this from the initial one fail (degrees).
-  double max_normal_change_deg = 25;
+  /// Results whose normal turned more than this from the initial one fail (degrees). A start
+  /// from a dozen features at 1.5 m with a 50 mm baseline (some 13 mm of depth noise each, over
+  /// a label 30-40 mm across) is 10-15 degrees off at one sigma; at 25 the refinement was refused
+  /// where it had converged to the pixel noise, and the label went out on its feature plane.
+  /// The other checks hold a runaway: intensity RMS, depth change, the stereo corners.
+  double max_normal_change_deg = 45;
   /// Results with a robust intensity RMS above this fail (grey levels).
   double max_rms_grey = 25;
   /// Results whose robust RMS exceeds this fraction of the left patch's grey-level spread fail

@@ -195,3 +195,13 @@ TEST_CASE("pipeline: an outline the feature plane carries astray is found throug
           "[pipeline][end_to_end]") {
   check_bench_label(1016, 8);
 }
+
+// Bench scene 1 of seed 1 (paper geometry), label 2: 66 x 38 mm, 33 x 22 px, a cut corner. Ten
+// features and three consistent corners made a start plane some 40 degrees off; the photometric
+// refinement converged to 1.1 grey levels RMS from it but was refused for turning the normal more
+// than 25 degrees, and the label went out on the start plane, 17 mm off: a false positive and a
+// miss in one.
+TEST_CASE("pipeline: the photometric refinement may turn a far label's plane by 40 degrees",
+          "[pipeline][end_to_end]") {
+  check_bench_label(1001, 2);
+}
