@@ -480,11 +480,23 @@ bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const Ref
       return n;
     };
     // An outline found again in the other image must come out whole: inside it, every side at
-    // kTransferredSideSupport.
+    // kTransferredSideSupport. Where both images' detectors cut the same corner, the chamfer
+    // shortens the two sides that lead to it; the detector takes a chamfer of up to
+    // cut_corner_max_fraction of the shorter side, so the rest, at least 1 - that share of
+    // each side, must be edge at kTransferredSideSupport. An occluder's corner taken for a
+    // chamfer left one of them nearly bare (0.1 on bench seeds 3 and 5), real chamfers 0.4 or
+    // more.
+    const bool cut_in_both = lq_in.quad.cut_corner && rq.quad.cut_corner &&
+                             (rq.quad.cut_index - shift + 4) % 4 == lq_in.quad.cut_index;
+    const int cut_both = cut_in_both ? lq_in.quad.cut_index : -1;
+    const double cut_side_support =
+        kTransferredSideSupport * (1.0 - o.detection.cut_corner_max_fraction);
     auto whole_outline = [&](const QuadRefinement& q, cv::Size size) {
       if (!q.ok || !quad_inside(q.corners_px, size, o.detection.border_margin_px)) return false;
-      for (double sup : q.edge_support)
-        if (sup < kTransferredSideSupport) return false;
+      for (int k = 0; k < 4; ++k)
+        if (q.edge_support[k] <
+            (side_at_cut(k, cut_both) ? cut_side_support : kTransferredSideSupport))
+          return false;
       return true;
     };
     // Where an outline is carried over from the other image through the plane, the edge refiner
@@ -505,21 +517,37 @@ bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const Ref
       }
       if (X4.size() == 4) corners_as_found = fit_plane_lsq(X4, {});
     }
-    // The outline in one image found again from the other's: carried through the feature plane
-    // (then, if it does not come out whole, through the corners' plane) and fitted there with
-    // `band`; true when it comes out whole.
+    // Whether an outline found again in one image (right when `into_right`) leaves fewer than
+    // two corner pairs off their epipolar lines.
+    auto consistent = [&](bool into_right, const QuadRefinement& q) {
+      std::array<cv::Point2d, 4>& side = into_right ? right_norm : lq.normalised;
+      const std::array<cv::Point2d, 4> kept = side;
+      side = q.corners_normalised;
+      const bool ok = count_bad() < 2;
+      side = kept;
+      return ok;
+    };
+    // The outline in one image found again from the other's: carried through the feature plane,
+    // then through the corners' plane, and fitted there with `band`; true when it comes out
+    // whole. The first whole outline that also keeps the corner pairs on their epipolar lines,
+    // else the first whole one: an edge within the band can make a whole outline of the wrong
+    // sides, and the other plane may carry the outline onto the right ones.
     auto refind = [&](bool into_right, const std::array<cv::Point2d, 4>& from_normalised,
                       const EdgeRefinerOptions& band, QuadRefinement& q) {
       const cv::Mat& img = into_right ? rg : lg;
+      bool whole = false;
       for (const Plane* via : {&plane, corners_as_found.ok ? &corners_as_found.plane : nullptr}) {
         std::array<cv::Point2d, 4> guess{};
         if (via == nullptr || !transfer_corners(calib, *via, from_normalised, into_right, guess))
           continue;
-        q = refine_quad_edges(img, guess, into_right ? calib.M2 : calib.M1,
-                              into_right ? calib.D2 : calib.D1, band);
-        if (whole_outline(q, img.size())) return true;
+        const QuadRefinement t = refine_quad_edges(img, guess, into_right ? calib.M2 : calib.M1,
+                                                   into_right ? calib.D2 : calib.D1, band);
+        if (!whole_outline(t, img.size())) continue;
+        if (!whole || consistent(into_right, t)) q = t;
+        if (consistent(into_right, t)) return true;
+        whole = true;
       }
-      return false;
+      return whole;
     };
     // Two or more inconsistent corner pairs: the outline found in one image is not the one found
     // in the other (the label in one, its box or a piece of it in the other), or one image's edge
@@ -527,7 +555,8 @@ bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const Ref
     // feature plane into the other image and look for it there with the edge refiner; keep
     // whichever pairing becomes consistent. The full search band first (a box's outline is far
     // from its label's), then the narrow band (another edge close by pulls a full-band fit).
-    if (count_bad() >= 2 && o.refine.edges) {
+    auto mend_inconsistent = [&]() {
+      if (count_bad() < 2 || !o.refine.edges) return;
       bool fixed = false;
       const std::array<const EdgeRefinerOptions*, 2> bands{&edge_options, &narrow};
       for (const EdgeRefinerOptions* band : bands) {
@@ -552,7 +581,8 @@ bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const Ref
           if (!fixed) lq = old;
         }
       }
-    }
+    };
+    mend_inconsistent();
     // Weak sides (as first found: an outline found again above keeps its flags). The same side
     // weak in both images has something over it in both views. A side weak in one image only:
     // that image's outline is found again, starting from the other image's carried through the
@@ -575,6 +605,9 @@ bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const Ref
         lq.quad.corners_px = q.corners_px;
         lq.normalised = q.corners_normalised;
       }
+      // A side found again can move a corner off its epipolar line (the other image's outline
+      // off by a pixel there too): mended as above.
+      mend_inconsistent();
     }
     // One inconsistent pair is usually one corner badly localised in one image (weak edge, print
     // near the corner); two or more mean the outline is not the label's (occlusion).

@@ -205,3 +205,20 @@ TEST_CASE("pipeline: the photometric refinement may turn a far label's plane by 
           "[pipeline][end_to_end]") {
   check_bench_label(1001, 2);
 }
+
+// Bench scene 19 of seed 2 (paper geometry), label 3: 64 x 46 mm, 39 x 30 px, the detector's quads
+// within 1.3 px of the truth in both images. One corner pair was 2.8 px off its epipolar line;
+// finding the weak right side again moved a second corner by 1.4 px, and two pairs off dropped the
+// label. The inconsistent pairs are now mended after the weak-side refind as before it.
+TEST_CASE("pipeline: corner pairs a weak-side refind puts off their epipolar lines are mended",
+          "[pipeline][end_to_end]") {
+  check_bench_label(2019, 3);
+}
+
+// Bench scene 11 of seed 1 (paper geometry), label 10: 61 x 37 mm, 42 x 27 px, one corner cut, the
+// same corner cut by both images' detectors. The outline found again from the other image had a
+// side leading to the chamfer at 0.43 edge support: short by the chamfer, not hidden.
+TEST_CASE("pipeline: the sides at a corner both images cut may be short by the chamfer",
+          "[pipeline][end_to_end]") {
+  check_bench_label(1011, 10);
+}
