@@ -543,8 +543,9 @@ bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const Ref
         const QuadRefinement t = refine_quad_edges(img, guess, into_right ? calib.M2 : calib.M1,
                                                    into_right ? calib.D2 : calib.D1, band);
         if (!whole_outline(t, img.size())) continue;
-        if (!whole || consistent(into_right, t)) q = t;
-        if (consistent(into_right, t)) return true;
+        const bool pairs_on_lines = consistent(into_right, t);
+        if (!whole || pairs_on_lines) q = t;
+        if (pairs_on_lines) return true;
         whole = true;
       }
       return whole;
