@@ -470,11 +470,13 @@ bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const Ref
     auto to_pixels = [](const cv::Matx33d& M, const cv::Point2d& n) {
       return cv::Point2d(M(0, 0) * n.x + M(0, 1) * n.y + M(0, 2), M(1, 1) * n.y + M(1, 2));
     };
-    auto count_bad = [&]() {
+    // Corner pairs (left and right normalised corners k) off their epipolar lines.
+    auto count_bad = [&](const std::array<cv::Point2d, 4>& left_norm,
+                         const std::array<cv::Point2d, 4>& right_normalised) {
       int n = 0;
       for (int k = 0; k < 4; ++k) {
-        const cv::Point2d l_px = to_pixels(calib.M1, lq.normalised[k]);
-        const cv::Point2d r_px = to_pixels(calib.M2, right_norm[k]);
+        const cv::Point2d l_px = to_pixels(calib.M1, left_norm[k]);
+        const cv::Point2d r_px = to_pixels(calib.M2, right_normalised[k]);
         n += epipolar_error_px(F, l_px, r_px) > o.reconstruction.max_corner_transfer_px ? 1 : 0;
       }
       return n;
@@ -517,23 +519,14 @@ bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const Ref
       }
       if (X4.size() == 4) corners_as_found = fit_plane_lsq(X4, {});
     }
-    // Whether an outline found again in one image (right when `into_right`) leaves fewer than
-    // two corner pairs off their epipolar lines.
-    auto consistent = [&](bool into_right, const QuadRefinement& q) {
-      std::array<cv::Point2d, 4>& side = into_right ? right_norm : lq.normalised;
-      const std::array<cv::Point2d, 4> kept = side;
-      side = q.corners_normalised;
-      const bool ok = count_bad() < 2;
-      side = kept;
-      return ok;
-    };
     // The outline in one image found again from the other's: carried through the feature plane,
     // then through the corners' plane, and fitted there with `band`; true when it comes out
-    // whole. The first whole outline that also keeps the corner pairs on their epipolar lines,
-    // else the first whole one: an edge within the band can make a whole outline of the wrong
-    // sides, and the other plane may carry the outline onto the right ones.
+    // whole. The first whole outline that also keeps the corner pairs on their epipolar lines
+    // (`on_lines`: fewer than two off, with the other image's outline as it stands), else the
+    // first whole one: an edge within the band can make a whole outline of the wrong sides, and
+    // the other plane may carry the outline onto the right ones.
     auto refind = [&](bool into_right, const std::array<cv::Point2d, 4>& from_normalised,
-                      const EdgeRefinerOptions& band, QuadRefinement& q) {
+                      const EdgeRefinerOptions& band, QuadRefinement& q, bool& on_lines) {
       const cv::Mat& img = into_right ? rg : lg;
       bool whole = false;
       for (const Plane* via : {&plane, corners_as_found.ok ? &corners_as_found.plane : nullptr}) {
@@ -543,9 +536,10 @@ bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const Ref
         const QuadRefinement t = refine_quad_edges(img, guess, into_right ? calib.M2 : calib.M1,
                                                    into_right ? calib.D2 : calib.D1, band);
         if (!whole_outline(t, img.size())) continue;
-        const bool pairs_on_lines = consistent(into_right, t);
-        if (!whole || pairs_on_lines) q = t;
-        if (pairs_on_lines) return true;
+        on_lines = count_bad(into_right ? lq.normalised : t.corners_normalised,
+                             into_right ? t.corners_normalised : right_norm) < 2;
+        if (!whole || on_lines) q = t;
+        if (on_lines) return true;
         whole = true;
       }
       return whole;
@@ -557,29 +551,21 @@ bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const Ref
     // whichever pairing becomes consistent. The full search band first (a box's outline is far
     // from its label's), then the narrow band (another edge close by pulls a full-band fit).
     auto mend_inconsistent = [&]() {
-      if (count_bad() < 2 || !o.refine.edges) return;
-      bool fixed = false;
+      if (count_bad(lq.normalised, right_norm) < 2 || !o.refine.edges) return;
       const std::array<const EdgeRefinerOptions*, 2> bands{&edge_options, &narrow};
       for (const EdgeRefinerOptions* band : bands) {
         QuadRefinement q;
-        if (!fixed && refind(true, lq.normalised, *band, q)) {
-          const auto old_px = right_px;
-          const auto old_norm = right_norm;
+        bool on_lines = false;
+        if (refind(true, lq.normalised, *band, q, on_lines) && on_lines) {
           right_px = q.corners_px;
           right_norm = q.corners_normalised;
-          fixed = count_bad() < 2;
-          if (!fixed) {
-            right_px = old_px;
-            right_norm = old_norm;
-          }
+          return;
         }
-        if (!fixed && refind(false, right_norm, *band, q)) {
-          const RefinedQuad old = lq;
+        if (refind(false, right_norm, *band, q, on_lines) && on_lines) {
           lq.quad.corners_px = q.corners_px;
           lq.normalised = q.corners_normalised;
           lq.quad.cut_corner = rq.quad.cut_corner;
-          fixed = count_bad() < 2;
-          if (!fixed) lq = old;
+          return;
         }
       }
     };
@@ -594,14 +580,15 @@ bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const Ref
       if (lq.weak_side[k] && right_weak[k]) return reject("the same side weak in both images");
     if (left_weak || right_weak_any) {
       QuadRefinement q;
+      bool on_lines = false;  // not asked here: mend_inconsistent() below mends what is off
       if (right_weak_any) {
-        if (!refind(true, lq.normalised, narrow, q))
+        if (!refind(true, lq.normalised, narrow, q, on_lines))
           return reject("its right outline, found again from the left, is not whole");
         right_px = q.corners_px;
         right_norm = q.corners_normalised;
       }
       if (left_weak) {
-        if (!refind(false, right_norm, narrow, q))
+        if (!refind(false, right_norm, narrow, q, on_lines))
           return reject("its left outline, found again from the right, is not whole");
         lq.quad.corners_px = q.corners_px;
         lq.normalised = q.corners_normalised;
