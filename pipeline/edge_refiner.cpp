@@ -84,8 +84,9 @@ struct EdgeFit {
   double rms_px = 0;
   int inliers = 0;
   int profiles = 0;
-  int on_line = 0;     // edge points within kSupportPx of the line
-  double blur_px = 0;  // 0 when it could not be measured
+  int on_line = 0;      // edge points within kSupportPx of the line
+  int longest_gap = 0;  // most consecutive profiles without an edge point
+  double blur_px = 0;   // 0 when it could not be measured
 };
 
 struct CameraModel {
@@ -230,6 +231,14 @@ EdgeFit fit_edge(const cv::Mat& gray, const CameraModel& cam, const cv::Point2d&
     pts_offset.push_back(offset);
   }
   if (static_cast<int>(pts.size()) < opt.min_points_per_edge) return fit;
+  {
+    int prev = -1;
+    for (const int p : pts_profile) {
+      fit.longest_gap = std::max(fit.longest_gap, p - prev - 1);
+      prev = p;
+    }
+    fit.longest_gap = std::max(fit.longest_gap, profiles - prev - 1);
+  }
 
   // Robust refit: drop points far from the line, with a threshold from the residual spread.
   std::vector<char> keep(pts.size(), 1);
@@ -395,6 +404,8 @@ QuadRefinement refine_quad_edges(const cv::Mat& gray, const std::array<cv::Point
     out.edge_points += fits[i].inliers;
     out.edge_support[i] =
         fits[i].profiles > 0 ? static_cast<double>(fits[i].on_line) / fits[i].profiles : 0.0;
+    out.edge_gap[i] =
+        fits[i].profiles > 0 ? static_cast<double>(fits[i].longest_gap) / fits[i].profiles : 1.0;
     if (fits[i].blur_px > 0) {
       blur_sum += fits[i].blur_px;
       ++blur_n;

@@ -48,6 +48,10 @@ struct QuadRefinement {
   /// Per side: share of the profiles sampled whose edge lies within 0.5 px of the fitted line
   /// (1 = the whole side is one straight edge; an occluded or out-of-image stretch lowers it).
   std::array<double, 4> edge_support{};
+  /// Per side: the longest run of consecutive profiles in which no edge was found at all, as a
+  /// share of the side's profiles. Something in front of the label hides a stretch of its
+  /// outline in one piece; print next to the outline moves single points off the line.
+  std::array<double, 4> edge_gap{};
   /// Edge blur: Gaussian sigma of the outline's mean edge profile (px, includes the pixel
   /// footprint and interpolation). Comparable between two cameras of similar pixel size.
   double edge_blur_px = 0;

@@ -137,6 +137,56 @@ TEST_CASE("edge refiner keeps to the label's edge when its box edge is in the ba
   }
 }
 
+// Something in front of a label hides a stretch of its outline in one piece: there the profiles
+// find no edge at all, and edge_gap says how long that stretch is. Print next to a side moves
+// single profiles at most.
+TEST_CASE("edge refiner measures the stretch of a side an occluder hides") {
+  constexpr int kSuper = 4;
+  const cv::Size size(320, 260);
+  const cv::Matx33d K(1000, 0, 160, 0, 1000, 130, 0, 0, 1);
+  const cv::Mat D = cv::Mat::zeros(1, 5, CV_64F);
+  const std::array<cv::Point2d, 4> truth = {cv::Point2d(99.5, 99.5), cv::Point2d(219.5, 99.5),
+                                            cv::Point2d(219.5, 169.5), cv::Point2d(99.5, 169.5)};
+  for (const bool occluded : {false, true}) {
+    cv::Mat big(size * kSuper, CV_8UC1, cv::Scalar(60));
+    auto rect = [&](double x0, double y0, double x1, double y1, int grey) {
+      const int l = cvRound(x0 * kSuper), t = cvRound(y0 * kSuper);
+      const int r = cvRound(x1 * kSuper) - 1, b = cvRound(y1 * kSuper) - 1;
+      const cv::Point pts[4] = {{l, t}, {r, t}, {r, b}, {l, b}};
+      cv::fillConvexPoly(big, pts, 4, cv::Scalar(grey));
+    };
+    rect(70, 80, 250, 200, 105);    // the box top
+    rect(100, 100, 220, 170, 215);  // the label
+    rect(103, 110, 108, 160, 40);   // print 3 px inside the left side
+    // Another box's corner over the label's top right corner: the last 30 px of the top side
+    // (0.28 of it) and the first 15 px of the right side hidden.
+    if (occluded) rect(190, 60, 280, 115, 120);
+    cv::Mat img;
+    cv::resize(big, img, size, 0, 0, cv::INTER_AREA);
+    cv::GaussianBlur(img, img, cv::Size(0, 0), 0.7);
+    cv::Mat noise(size, CV_16SC1);
+    cv::RNG(11).fill(noise, cv::RNG::NORMAL, 0, 2.0);
+    img.convertTo(img, CV_16SC1);
+    img += noise;
+    img.convertTo(img, CV_8UC1);
+    const auto r = labelpose::refine_quad_edges(img, truth, K, D, labelpose::EdgeRefinerOptions{});
+    INFO((occluded ? "occluded: " : "whole: ") << r.message);
+    REQUIRE(r.ok);
+    std::printf("edge gap %s: %.3f %.3f %.3f %.3f\n", occluded ? "occluded" : "whole",
+                r.edge_gap[0], r.edge_gap[1], r.edge_gap[2], r.edge_gap[3]);
+    CHECK(r.edge_gap[2] < 0.05);
+    CHECK(r.edge_gap[3] < 0.05);
+    if (occluded) {
+      // The side's profiles start and end 6 % of its length in from the corners.
+      CHECK(r.edge_gap[0] == Approx((30.0 - 0.06 * 120) / (0.88 * 120)).margin(0.04));
+      CHECK(r.edge_gap[1] == Approx((15.0 - 0.06 * 70) / (0.88 * 70)).margin(0.04));
+    } else {
+      CHECK(r.edge_gap[0] < 0.05);
+      CHECK(r.edge_gap[1] < 0.05);
+    }
+  }
+}
+
 TEST_CASE("edge refiner options validate names the key") {
   labelpose::EdgeRefinerOptions opt;
   CHECK(opt.validate().ok());
