@@ -53,6 +53,9 @@ struct RefinedQuad {
   /// Side k (corner k to k+1) is not one straight edge along most of its length (edge support
   /// below kMinSideSupport); the two sides at a cut corner never are.
   std::array<bool, 4> weak_side{};
+  /// The edge refiner's edge_support and edge_gap per side (whole, when it did not run).
+  std::array<double, 4> edge_support{1, 1, 1, 1};
+  std::array<double, 4> edge_gap{};
   bool ok = false;
 };
 
@@ -71,6 +74,12 @@ constexpr double kTransferredBandPx = 1.5;
 // compares the label's pixels in both images. With that check this was lowered from 0.85 for
 // every side and 0.9 for the sides that were weak (bench seeds 1-5, docs/performance.md).
 constexpr double kTransferredSideSupport = 0.7;
+// A side weak in both images has something over it in both views, unless both show it as edge at
+// kTransferredSideSupport with no gap in the edge longer than this share of the side (edge_gap). An
+// occluder hides a stretch in one piece (on bench seeds 1-5: a box corner over a label's corner,
+// 0.28 of the side without any edge; an outline of no label, 0.19); the far side of a steeply
+// tilted label, or print along a side, moves points off the line here and there (0.03 at most).
+constexpr double kMaxEdgeGap = 0.15;
 
 // Side k (corner k to k+1) ends at the chamfer of a cut corner at `cut` (-1: none): it is
 // shortened, so its edge support does not say whether something is over it.
@@ -288,6 +297,8 @@ std::vector<RefinedQuad> Pipeline::Impl::refine(const cv::Mat& gray, const Label
         // k+1).
         for (int k = 0; k < 4; ++k)
           r.weak_side[k] = !side_at_cut(k, r.quad.cut_index) && q.edge_support[k] < kMinSideSupport;
+        r.edge_support = q.edge_support;
+        r.edge_gap = q.edge_gap;
       } else {
         refine_corners_subpix(gray, r.quad, options.detection.corner_window_px);
       }
@@ -456,7 +467,10 @@ bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const Ref
   }
   std::array<cv::Point2d, 4> right_px{}, right_norm{};
   std::array<bool, 4> right_weak{};  // right side k pairs with left side k
+  std::array<double, 4> right_support{}, right_gap{};
   for (int k = 0; k < 4; ++k) {
+    right_support[k] = rq.edge_support[(k + shift) % 4];
+    right_gap[k] = rq.edge_gap[(k + shift) % 4];
     right_px[k] = rq.quad.corners_px[(k + shift) % 4];
     right_norm[k] = rq.normalised[(k + shift) % 4];
     right_weak[k] = rq.weak_side[(k + shift) % 4];
@@ -571,13 +585,17 @@ bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const Ref
     };
     mend_inconsistent();
     // Weak sides (as first found: an outline found again above keeps its flags). The same side
-    // weak in both images has something over it in both views. A side weak in one image only:
+    // weak in both images has something over it in both views, unless both images agree it is
+    // there (kMaxEdgeGap); it is then found again as below. A side weak in one image only:
     // that image's outline is found again, starting from the other image's carried through the
     // plane, and must come out whole; an occluder keeps it weak.
     const bool left_weak = std::count(lq.weak_side.begin(), lq.weak_side.end(), true) > 0;
     const bool right_weak_any = std::count(right_weak.begin(), right_weak.end(), true) > 0;
     for (int k = 0; k < 4; ++k)
-      if (lq.weak_side[k] && right_weak[k]) return reject("the same side weak in both images");
+      if (lq.weak_side[k] && right_weak[k] &&
+          (std::min(lq.edge_support[k], right_support[k]) < kTransferredSideSupport ||
+           std::max(lq.edge_gap[k], right_gap[k]) > kMaxEdgeGap))
+        return reject("the same side weak in both images");
     if (left_weak || right_weak_any) {
       QuadRefinement q;
       bool on_lines = false;  // not asked here: mend_inconsistent() below mends what is off

@@ -84,6 +84,20 @@ void check_bench_label(std::uint64_t scene_seed, size_t label) {
   CHECK(found->short_side_mm == Approx(truth.pose.short_side_mm).margin(5.0));
 }
 
+// A bench label (paper geometry) that something hides in part must not be reported.
+void check_bench_label_not_reported(std::uint64_t scene_seed, size_t label) {
+  const Scene scene = render_scene(RigGeometry::paper(), SceneOptions{}, scene_seed);
+  REQUIRE(scene.labels.size() > label);
+  const TruthLabel& truth = scene.labels[label];
+  REQUIRE_FALSE(truth.fully_visible);
+  auto pipeline = Pipeline::create(scene.calib, PipelineOptions{});
+  REQUIRE(pipeline.ok());
+  const PipelineResult r = pipeline->run(scene.left, scene.right);
+  REQUIRE(r.ok);
+  for (const auto& l : r.labels)
+    CHECK(cv::norm(l.centroid_mm - truth.pose.centroid_mm) > 0.3 * truth.pose.short_side_mm);
+}
+
 }  // namespace
 
 TEST_CASE("pipeline: a frontal label at the close geometry", "[pipeline][end_to_end]") {
@@ -221,4 +235,21 @@ TEST_CASE("pipeline: corner pairs a weak-side refind puts off their epipolar lin
 TEST_CASE("pipeline: the sides at a corner both images cut may be short by the chamfer",
           "[pipeline][end_to_end]") {
   check_bench_label(1011, 10);
+}
+
+// Bench scene 2 of seed 2 (paper geometry), label 0: 104 x 83 mm, 41 x 47 px, tilted 60 degrees.
+// Its far side was edge along 0.83 and 0.84 of its length in the two images, just under the weak
+// bar, with the misses spread along it and none in a gap: the same side weak in both images, and
+// dropped as hidden in both views.
+TEST_CASE("pipeline: a side both images show nearly whole is not taken for an occluded one",
+          "[pipeline][end_to_end]") {
+  check_bench_label(2002, 0);
+}
+
+// Bench scene 1 of seed 4 (paper geometry), label 12: a box's corner over one corner of the label.
+// The side that leads there is edge along 0.72 and 0.77 of it in the two images, but over its last
+// quarter there is no edge at all: it is hidden, and the label is not fully visible.
+TEST_CASE("pipeline: a side whose end is hidden in both images drops the label",
+          "[pipeline][end_to_end]") {
+  check_bench_label_not_reported(4001, 12);
 }
