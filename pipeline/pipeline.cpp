@@ -56,6 +56,10 @@ struct RefinedQuad {
   /// The edge refiner's edge_support and edge_gap per side (whole, when it did not run).
   std::array<double, 4> edge_support{1, 1, 1, 1};
   std::array<double, 4> edge_gap{};
+  /// False when the edge refiner found no four straight sides (too few edge points on one, or
+  /// corners far from the detector's): every side then counts as weak, the outline goes on with
+  /// the detector's corners, and the other image's outline must find it again.
+  bool edges_fitted = true;
   bool ok = false;
 };
 
@@ -300,7 +304,13 @@ std::vector<RefinedQuad> Pipeline::Impl::refine(const cv::Mat& gray, const Label
         r.edge_support = q.edge_support;
         r.edge_gap = q.edge_gap;
       } else {
+        // A disc in a dark square of print, a label's piece, a box's outline 10-20 px off the
+        // label's: until 21 Dec 2026 such an outline went on with no weak side, as a whole one.
         refine_corners_subpix(gray, r.quad, options.detection.corner_window_px);
+        r.edges_fitted = false;
+        for (int k = 0; k < 4; ++k) r.weak_side[k] = !side_at_cut(k, r.quad.cut_index);
+        r.edge_support = {0, 0, 0, 0};
+        r.edge_gap = {1, 1, 1, 1};
       }
     } else {
       refine_corners_subpix(gray, r.quad, options.detection.corner_window_px);
@@ -313,7 +323,7 @@ std::vector<RefinedQuad> Pipeline::Impl::refine(const cv::Mat& gray, const Label
     r.quad.centroid_px = cv::Point2d(0, 0);
     for (const auto& p : r.quad.corners_px) r.quad.centroid_px += 0.25 * p;
     const auto weak = std::count(r.weak_side.begin(), r.weak_side.end(), true);
-    r.ok = weak <= kMaxWeakSidesPerImage &&
+    r.ok = (!r.edges_fitted || weak <= kMaxWeakSidesPerImage) &&
            quad_inside(r.quad.corners_px, gray.size(), options.detection.border_margin_px);
   });
   return out;
@@ -591,8 +601,12 @@ bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const Ref
     // plane, and must come out whole; an occluder keeps it weak.
     const bool left_weak = std::count(lq.weak_side.begin(), lq.weak_side.end(), true) > 0;
     const bool right_weak_any = std::count(right_weak.begin(), right_weak.end(), true) > 0;
+    // An outline without four fitted edges is found again from the other image's below; the
+    // same-side test needs both images' sides.
+    if (!lq.edges_fitted && !rq.edges_fitted)
+      return reject("its outline has four straight edges in neither image");
     for (int k = 0; k < 4; ++k)
-      if (lq.weak_side[k] && right_weak[k] &&
+      if (lq.edges_fitted && rq.edges_fitted && lq.weak_side[k] && right_weak[k] &&
           (std::min(lq.edge_support[k], right_support[k]) < kTransferredSideSupport ||
            std::max(lq.edge_gap[k], right_gap[k]) > kMaxEdgeGap))
         return reject("the same side weak in both images");

@@ -84,9 +84,11 @@ void check_bench_label(std::uint64_t scene_seed, size_t label) {
   CHECK(found->short_side_mm == Approx(truth.pose.short_side_mm).margin(5.0));
 }
 
-// A bench label (paper geometry) that something hides in part must not be reported.
-void check_bench_label_not_reported(std::uint64_t scene_seed, size_t label) {
-  const Scene scene = render_scene(RigGeometry::paper(), SceneOptions{}, scene_seed);
+// A bench label that something hides in part must not be reported, nor any piece of it: no
+// reported label may have its left-image centroid inside the label's left outline.
+void check_bench_label_not_reported(const RigGeometry& rig, std::uint64_t scene_seed,
+                                    size_t label) {
+  const Scene scene = render_scene(rig, SceneOptions{}, scene_seed);
   REQUIRE(scene.labels.size() > label);
   const TruthLabel& truth = scene.labels[label];
   REQUIRE_FALSE(truth.fully_visible);
@@ -94,8 +96,15 @@ void check_bench_label_not_reported(std::uint64_t scene_seed, size_t label) {
   REQUIRE(pipeline.ok());
   const PipelineResult r = pipeline->run(scene.left, scene.right);
   REQUIRE(r.ok);
-  for (const auto& l : r.labels)
-    CHECK(cv::norm(l.centroid_mm - truth.pose.centroid_mm) > 0.3 * truth.pose.short_side_mm);
+  std::vector<cv::Point2f> outline;
+  for (const auto& p : truth.pose.corners_left_px) outline.emplace_back(p);
+  for (const auto& l : r.labels) {
+    cv::Point2d c(0, 0);
+    for (const auto& p : l.corners_left_px) c += 0.25 * p;
+    INFO("reported label at " << c << " px, " << l.long_side_mm << " x " << l.short_side_mm
+                              << " mm");
+    CHECK(cv::pointPolygonTest(outline, cv::Point2f(c), false) < 0);
+  }
 }
 
 }  // namespace
@@ -251,5 +260,14 @@ TEST_CASE("pipeline: a side both images show nearly whole is not taken for an oc
 // quarter there is no edge at all: it is hidden, and the label is not fully visible.
 TEST_CASE("pipeline: a side whose end is hidden in both images drops the label",
           "[pipeline][end_to_end]") {
-  check_bench_label_not_reported(4001, 12);
+  check_bench_label_not_reported(RigGeometry::paper(), 4001, 12);
+}
+
+// Bench scene 11 of seed 7 (close geometry), label 0: a box over one of its corners, so it is not
+// reported; a bright disc in a dark square of its print, 20 mm across, was. The edge refiner
+// finds no straight side on a disc, in either image; such an outline fell back to the detector's
+// corners and went on as a whole one.
+TEST_CASE("pipeline: an outline without four straight edges in either image is not a label",
+          "[pipeline][end_to_end]") {
+  check_bench_label_not_reported(RigGeometry::close(), 7011, 0);
 }
