@@ -3,6 +3,7 @@
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <cstdio>
+#include <vector>
 
 #include "pipeline/edge_refiner.hpp"
 #include "tests/pipeline/refine_test_scene.hpp"
@@ -30,6 +31,34 @@ std::array<cv::Point2d, 4> perturbed(const std::array<cv::Point2d, 4>& c, double
     p.y += rng.uniform(-amplitude_px, amplitude_px);
   }
   return out;
+}
+
+// Axis-aligned grey rectangles drawn at 4x on a floor of grey 60, area-averaged to `size`, blurred
+// (sigma 0.7 px) and noised (sigma 2). A rectangle (x0, y0, x1, y1) has its edges on pixel
+// boundaries: at x0 - 0.5 etc. in pixel-centre coordinates.
+struct Rect {
+  double x0, y0, x1, y1;
+  int grey;
+};
+cv::Mat draw_rects(cv::Size size, const std::vector<Rect>& rects, std::uint64_t noise_seed) {
+  constexpr int kSuper = 4;
+  cv::Mat big(size * kSuper, CV_8UC1, cv::Scalar(60));
+  for (const Rect& q : rects) {
+    // fillConvexPoly includes its last row and column.
+    const int l = cvRound(q.x0 * kSuper), t = cvRound(q.y0 * kSuper);
+    const int r = cvRound(q.x1 * kSuper) - 1, b = cvRound(q.y1 * kSuper) - 1;
+    const cv::Point pts[4] = {{l, t}, {r, t}, {r, b}, {l, b}};
+    cv::fillConvexPoly(big, pts, 4, cv::Scalar(q.grey));
+  }
+  cv::Mat img;
+  cv::resize(big, img, size, 0, 0, cv::INTER_AREA);
+  cv::GaussianBlur(img, img, cv::Size(0, 0), 0.7);
+  cv::Mat noise(size, CV_16SC1);
+  cv::RNG(noise_seed).fill(noise, cv::RNG::NORMAL, 0, 2.0);
+  img.convertTo(img, CV_16SC1);
+  img += noise;
+  img.convertTo(img, CV_8UC1);
+  return img;
 }
 
 }  // namespace
@@ -98,27 +127,11 @@ TEST_CASE("edge refiner fails cleanly without an outline") {
 // first search band holds both edges; the outermost rising edge there is the box's. The side must
 // still come out on the label's edge, whole.
 TEST_CASE("edge refiner keeps to the label's edge when its box edge is in the band") {
-  constexpr int kSuper = 4;
-  const cv::Size size(320, 260);
-  cv::Mat big(size * kSuper, CV_8UC1, cv::Scalar(60));
-  auto rect = [&](double x0, double y0, double x1, double y1, int grey) {
-    // fillConvexPoly includes its last row and column.
-    const int l = cvRound(x0 * kSuper), t = cvRound(y0 * kSuper);
-    const int r = cvRound(x1 * kSuper) - 1, b = cvRound(y1 * kSuper) - 1;
-    const cv::Point pts[4] = {{l, t}, {r, t}, {r, b}, {l, b}};
-    cv::fillConvexPoly(big, pts, 4, cv::Scalar(grey));
-  };
-  rect(70, 94, 250, 200, 105);    // the box top
-  rect(100, 100, 220, 170, 215);  // the label: corners (100,100) (220,100) (220,170) (100,170)
-  rect(110, 150, 210, 165, 40);   // a printed bar
-  cv::Mat img;
-  cv::resize(big, img, size, 0, 0, cv::INTER_AREA);
-  cv::GaussianBlur(img, img, cv::Size(0, 0), 0.7);
-  cv::Mat noise(size, CV_16SC1);
-  cv::RNG(7).fill(noise, cv::RNG::NORMAL, 0, 2.0);
-  img.convertTo(img, CV_16SC1);
-  img += noise;
-  img.convertTo(img, CV_8UC1);
+  const cv::Mat img = draw_rects({320, 260},
+                                 {{70, 94, 250, 200, 105},    // the box top
+                                  {100, 100, 220, 170, 215},  // the label
+                                  {110, 150, 210, 165, 40}},  // a printed bar
+                                 7);
   // Edges lie on pixel boundaries: pixel centres are at integer + 0.5 of the drawing grid.
   const std::array<cv::Point2d, 4> truth = {cv::Point2d(99.5, 99.5), cv::Point2d(219.5, 99.5),
                                             cv::Point2d(219.5, 169.5), cv::Point2d(99.5, 169.5)};
@@ -141,34 +154,18 @@ TEST_CASE("edge refiner keeps to the label's edge when its box edge is in the ba
 // find no edge at all, and edge_gap says how long that stretch is. Print next to a side moves
 // single profiles at most.
 TEST_CASE("edge refiner measures the stretch of a side an occluder hides") {
-  constexpr int kSuper = 4;
-  const cv::Size size(320, 260);
   const cv::Matx33d K(1000, 0, 160, 0, 1000, 130, 0, 0, 1);
   const cv::Mat D = cv::Mat::zeros(1, 5, CV_64F);
   const std::array<cv::Point2d, 4> truth = {cv::Point2d(99.5, 99.5), cv::Point2d(219.5, 99.5),
                                             cv::Point2d(219.5, 169.5), cv::Point2d(99.5, 169.5)};
   for (const bool occluded : {false, true}) {
-    cv::Mat big(size * kSuper, CV_8UC1, cv::Scalar(60));
-    auto rect = [&](double x0, double y0, double x1, double y1, int grey) {
-      const int l = cvRound(x0 * kSuper), t = cvRound(y0 * kSuper);
-      const int r = cvRound(x1 * kSuper) - 1, b = cvRound(y1 * kSuper) - 1;
-      const cv::Point pts[4] = {{l, t}, {r, t}, {r, b}, {l, b}};
-      cv::fillConvexPoly(big, pts, 4, cv::Scalar(grey));
-    };
-    rect(70, 80, 250, 200, 105);    // the box top
-    rect(100, 100, 220, 170, 215);  // the label
-    rect(103, 110, 108, 160, 40);   // print 3 px inside the left side
+    std::vector<Rect> rects = {{70, 80, 250, 200, 105},    // the box top
+                               {100, 100, 220, 170, 215},  // the label
+                               {103, 110, 108, 160, 40}};  // print 3 px inside the left side
     // Another box's corner over the label's top right corner: the last 30 px of the top side
     // (0.28 of it) and the first 15 px of the right side hidden.
-    if (occluded) rect(190, 60, 280, 115, 120);
-    cv::Mat img;
-    cv::resize(big, img, size, 0, 0, cv::INTER_AREA);
-    cv::GaussianBlur(img, img, cv::Size(0, 0), 0.7);
-    cv::Mat noise(size, CV_16SC1);
-    cv::RNG(11).fill(noise, cv::RNG::NORMAL, 0, 2.0);
-    img.convertTo(img, CV_16SC1);
-    img += noise;
-    img.convertTo(img, CV_8UC1);
+    if (occluded) rects.push_back({190, 60, 280, 115, 120});
+    const cv::Mat img = draw_rects({320, 260}, rects, 11);
     const auto r = labelpose::refine_quad_edges(img, truth, K, D, labelpose::EdgeRefinerOptions{});
     INFO((occluded ? "occluded: " : "whole: ") << r.message);
     REQUIRE(r.ok);

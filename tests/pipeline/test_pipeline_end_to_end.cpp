@@ -61,18 +61,26 @@ Scene one_tilted_label() {
                       7);
 }
 
-// Bench scene `scene_seed` (bench_pipeline's seed * 1000 + scene, paper geometry): the label at
-// index `label` is reported, within the paper geometry's accuracy bars (4 mm, 8 degrees), with
-// its own outline.
-void check_bench_label(std::uint64_t scene_seed, size_t label) {
-  const Scene scene = render_scene(RigGeometry::paper(), SceneOptions{}, scene_seed);
+// Bench scene `scene_seed` (bench_pipeline's seed * 1000 + scene) at `rig`, run through the default
+// pipeline; `label` must exist there and be fully visible or not as `visible` says.
+PipelineResult run_bench_scene(const RigGeometry& rig, std::uint64_t scene_seed, size_t label,
+                               bool visible, TruthLabel& truth) {
+  const Scene scene = render_scene(rig, SceneOptions{}, scene_seed);
   REQUIRE(scene.labels.size() > label);
-  const TruthLabel& truth = scene.labels[label];
-  REQUIRE(truth.fully_visible);
+  truth = scene.labels[label];
+  REQUIRE(truth.fully_visible == visible);
   auto pipeline = Pipeline::create(scene.calib, PipelineOptions{});
   REQUIRE(pipeline.ok());
-  const PipelineResult r = pipeline->run(scene.left, scene.right);
+  PipelineResult r = pipeline->run(scene.left, scene.right);
   REQUIRE(r.ok);
+  return r;
+}
+
+// Bench scene `scene_seed` at the paper geometry: the label at index `label` is reported, within
+// the paper geometry's accuracy bars (4 mm, 8 degrees), with its own outline.
+void check_bench_label(std::uint64_t scene_seed, size_t label) {
+  TruthLabel truth;
+  const PipelineResult r = run_bench_scene(RigGeometry::paper(), scene_seed, label, true, truth);
   const LabelPose* found = nullptr;
   for (const auto& l : r.labels)
     if (cv::norm(l.centroid_mm - truth.pose.centroid_mm) < 0.3 * truth.pose.short_side_mm)
@@ -88,14 +96,8 @@ void check_bench_label(std::uint64_t scene_seed, size_t label) {
 // reported label may have its left-image centroid inside the label's left outline.
 void check_bench_label_not_reported(const RigGeometry& rig, std::uint64_t scene_seed,
                                     size_t label) {
-  const Scene scene = render_scene(rig, SceneOptions{}, scene_seed);
-  REQUIRE(scene.labels.size() > label);
-  const TruthLabel& truth = scene.labels[label];
-  REQUIRE_FALSE(truth.fully_visible);
-  auto pipeline = Pipeline::create(scene.calib, PipelineOptions{});
-  REQUIRE(pipeline.ok());
-  const PipelineResult r = pipeline->run(scene.left, scene.right);
-  REQUIRE(r.ok);
+  TruthLabel truth;
+  const PipelineResult r = run_bench_scene(rig, scene_seed, label, false, truth);
   std::vector<cv::Point2f> outline;
   for (const auto& p : truth.pose.corners_left_px) outline.emplace_back(p);
   for (const auto& l : r.labels) {
