@@ -53,7 +53,8 @@ struct RefinedQuad {
   /// Side k (corner k to k+1) is not one straight edge along most of its length (edge support
   /// below kMinSideSupport); the two sides at a cut corner never are.
   std::array<bool, 4> weak_side{};
-  /// The edge refiner's edge_support and edge_gap per side (whole, when it did not run).
+  /// The edge refiner's edge_support and edge_gap per side, which weak_side is read from: whole
+  /// when it did not run, bare when it found no four sides.
   std::array<double, 4> edge_support{1, 1, 1, 1};
   std::array<double, 4> edge_gap{};
   /// False when the edge refiner found no four straight sides (too few edge points on one, or
@@ -297,10 +298,6 @@ std::vector<RefinedQuad> Pipeline::Impl::refine(const cv::Mat& gray, const Label
         r.quad.corners_px = q.corners_px;
         r.normalised = q.corners_normalised;
         have_normalised = true;
-        // A cut corner shortens the two sides that meet there (side k runs from corner k to
-        // k+1).
-        for (int k = 0; k < 4; ++k)
-          r.weak_side[k] = !side_at_cut(k, r.quad.cut_index) && q.edge_support[k] < kMinSideSupport;
         r.edge_support = q.edge_support;
         r.edge_gap = q.edge_gap;
       } else {
@@ -308,13 +305,15 @@ std::vector<RefinedQuad> Pipeline::Impl::refine(const cv::Mat& gray, const Label
         // label's: until 21 Dec 2026 such an outline went on with no weak side, as a whole one.
         refine_corners_subpix(gray, r.quad, options.detection.corner_window_px);
         r.edges_fitted = false;
-        for (int k = 0; k < 4; ++k) r.weak_side[k] = !side_at_cut(k, r.quad.cut_index);
         r.edge_support = {0, 0, 0, 0};
         r.edge_gap = {1, 1, 1, 1};
       }
     } else {
       refine_corners_subpix(gray, r.quad, options.detection.corner_window_px);
     }
+    // A cut corner shortens the two sides that meet there (side k runs from corner k to k+1).
+    for (int k = 0; k < 4; ++k)
+      r.weak_side[k] = !side_at_cut(k, r.quad.cut_index) && r.edge_support[k] < kMinSideSupport;
     if (!have_normalised) {
       std::vector<cv::Point2d> raw(r.quad.corners_px.begin(), r.quad.corners_px.end()), und;
       cv::undistortPoints(raw, und, M, D);
