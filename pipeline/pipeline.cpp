@@ -592,16 +592,11 @@ bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const Ref
         }
       }
     };
-    mend_inconsistent();
-    // Weak sides (as first found: an outline found again above keeps its flags). The same side
-    // weak in both images has something over it in both views, unless both images agree it is
-    // there (kMaxEdgeGap); it is then found again as below. A side weak in one image only:
-    // that image's outline is found again, starting from the other image's carried through the
-    // plane, and must come out whole; an occluder keeps it weak.
-    const bool left_weak = std::count(lq.weak_side.begin(), lq.weak_side.end(), true) > 0;
-    const bool right_weak_any = std::count(right_weak.begin(), right_weak.end(), true) > 0;
-    // An outline without four fitted edges is found again from the other image's below; the
-    // same-side test needs both images' sides.
+    // Weak sides, as first found (an outline found again keeps its flags). The same side weak in
+    // both images has something over it in both views, unless both images agree it is there
+    // (kMaxEdgeGap); it is then found again as below. An outline without four fitted edges is
+    // found again from the other image's; the same-side test needs both images' sides. Both
+    // tests come before any outline is found again: that work would not change them.
     if (!lq.edges_fitted && !rq.edges_fitted)
       return reject("its outline has four straight edges in neither image");
     for (int k = 0; k < 4; ++k)
@@ -609,6 +604,11 @@ bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const Ref
           (std::min(lq.edge_support[k], right_support[k]) < kTransferredSideSupport ||
            std::max(lq.edge_gap[k], right_gap[k]) > kMaxEdgeGap))
         return reject("the same side weak in both images");
+    mend_inconsistent();
+    // A side weak in one image only: that image's outline is found again, starting from the other
+    // image's carried through the plane, and must come out whole; an occluder keeps it weak.
+    const bool left_weak = std::count(lq.weak_side.begin(), lq.weak_side.end(), true) > 0;
+    const bool right_weak_any = std::count(right_weak.begin(), right_weak.end(), true) > 0;
     if (left_weak || right_weak_any) {
       QuadRefinement q;
       bool on_lines = false;  // not asked here: mend_inconsistent() below mends what is off
