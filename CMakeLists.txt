@@ -31,6 +31,13 @@ option(LABELPOSE_BUILD_BENCH "Build the benchmark programs" ON)
 option(LABELPOSE_FUZZ "Build the libFuzzer targets of tests/fuzz (clang only; implies ASan+UBSan)" OFF)
 
 include(GNUInstallDirs)
+# The image codec module (drivers/CMakeLists.txt): where it is installed, and the way there from
+# the programs' directories, relative so that `cmake --install --prefix` may move the whole tree.
+set(LABELPOSE_MODULE_INSTALL_DIR ${CMAKE_INSTALL_LIBDIR}/labelpose)
+file(RELATIVE_PATH LABELPOSE_MODULE_FROM_BINDIR ${CMAKE_INSTALL_FULL_BINDIR}
+     ${CMAKE_INSTALL_FULL_LIBDIR}/labelpose)
+file(RELATIVE_PATH LABELPOSE_MODULE_FROM_SBINDIR ${CMAKE_INSTALL_FULL_SBINDIR}
+     ${CMAKE_INSTALL_FULL_LIBDIR}/labelpose)
 include(cmake/LabelposeWarnings.cmake)
 
 find_package(PkgConfig REQUIRED)
@@ -39,6 +46,7 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(spdlog REQUIRED)
 find_package(yaml-cpp REQUIRED)
 find_package(Threads REQUIRED)
+find_package(PNG REQUIRED)
 pkg_check_modules(ARAVIS REQUIRED IMPORTED_TARGET aravis-0.8)
 pkg_check_modules(MODBUS REQUIRED IMPORTED_TARGET libmodbus)
 pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)

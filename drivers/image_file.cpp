@@ -1,15 +1,18 @@
 // SPDX-License-Identifier: Apache-2.0
-// read_image_file: the file read whole, its header checked, then cv::imdecode.
+// read_image_file: the file read whole, its header checked, then decoded: PNG with libpng, the
+// other formats with OpenCV's codecs (drivers/image_codecs.hpp).
 #include "drivers/image_file.hpp"
 
 #include <filesystem>
 #include <fstream>
 #include <new>
-#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgcodecs.hpp>  // IMREAD_* only; the codecs are in drivers/image_codecs.hpp
 #include <variant>
 #include <vector>
 
+#include "drivers/image_codecs.hpp"
 #include "drivers/image_header.hpp"
+#include "drivers/png_decoder.hpp"
 
 namespace labelpose::drivers {
 
@@ -56,18 +59,16 @@ cv::Mat read_image_file(const std::string& path, int imread_mode, std::string& w
           " pixels are read";
     return {};
   }
-  // cv::imdecode returns an empty Mat for most bad data but throws for some, and a decoder may
-  // run out of memory; in the daemon either would end the camera thread.
-  try {
-    cv::Mat image = cv::imdecode(data, imread_mode);
-    if (image.empty()) why = "its " + h.format + " data cannot be decoded";
-    return image;
-  } catch (const cv::Exception& e) {
-    why = e.err;
-  } catch (const std::bad_alloc&) {
-    why = "out of memory while decoding";
+  if (h.format == "PNG" &&
+      (imread_mode == cv::IMREAD_GRAYSCALE || imread_mode == cv::IMREAD_COLOR)) {
+    return decode_png(data, static_cast<std::uint32_t>(h.width),
+                      static_cast<std::uint32_t>(h.height), imread_mode == cv::IMREAD_COLOR, why);
   }
-  return {};
+  // The module turns OpenCV's exceptions and std::bad_alloc into a reason: in the daemon either
+  // would end the camera thread.
+  cv::Mat image = decode_with_opencv(data, imread_mode, why);
+  if (image.empty()) why = "its " + h.format + " data cannot be decoded (" + why + ")";
+  return image;
 }
 
 }  // namespace labelpose::drivers

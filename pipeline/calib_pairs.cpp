@@ -4,7 +4,6 @@
 
 #include <algorithm>
 #include <filesystem>
-#include <opencv2/imgcodecs.hpp>
 
 namespace labelpose {
 
@@ -43,12 +42,6 @@ Result<BoardPairs> find_board_pairs(const std::string& left_glob, const std::str
                                     const CornerDetectionOptions& detection,
                                     const std::function<void(int, int, const BoardPair&)>& progress,
                                     const GrayImageReader& read) {
-  auto read_gray = [&read](const std::string& path, std::string& why) {
-    if (read) return read(path, why);
-    cv::Mat image = cv::imread(path, cv::IMREAD_GRAYSCALE);
-    why.clear();
-    return image;
-  };
   std::string why;
   const auto lefts = expand_glob(left_glob);
   const auto rights = expand_glob(right_glob);
@@ -65,10 +58,10 @@ Result<BoardPairs> find_board_pairs(const std::string& left_glob, const std::str
     p.left_path = lefts[static_cast<size_t>(i)];
     p.right_path = rights[static_cast<size_t>(i)];
     p.corners.name = std::filesystem::path(p.left_path).filename().string();
-    const cv::Mat left = read_gray(p.left_path, why);
+    const cv::Mat left = read(p.left_path, why);
     if (left.empty())
       return Error{p.left_path + ": cannot read image" + (why.empty() ? "" : ": " + why)};
-    const cv::Mat right = read_gray(p.right_path, why);
+    const cv::Mat right = read(p.right_path, why);
     if (right.empty())
       return Error{p.right_path + ": cannot read image" + (why.empty() ? "" : ": " + why)};
     if (left.size() != right.size()) {

@@ -33,13 +33,13 @@ using GrayImageReader = std::function<cv::Mat(const std::string& path, std::stri
 /// Expands both globs (sorted; the i-th left goes with the i-th right), reads every image and
 /// detects the board. Errors: a glob matching nothing, different counts, an unreadable image,
 /// images of different sizes. `progress` (may be empty) is called once per pair, after it.
-/// `read` (empty: cv::imread) reads each image; the command line passes the files driver's,
-/// which checks the header's size before decoding.
+/// `read` reads each image (the pipeline links no image codec); the command line passes the
+/// files driver's, which checks the header's size before decoding.
 Result<BoardPairs> find_board_pairs(
     const std::string& left_glob, const std::string& right_glob, const cv::Size& inner_corners,
     const CornerDetectionOptions& detection,
-    const std::function<void(int index, int count, const BoardPair&)>& progress = {},
-    const GrayImageReader& read = {});
+    const std::function<void(int index, int count, const BoardPair&)>& progress,
+    const GrayImageReader& read);
 
 /// Expands a glob into sorted file paths (a plain path matches itself).
 std::vector<std::string> expand_glob(const std::string& pattern);

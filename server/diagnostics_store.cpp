@@ -6,8 +6,9 @@
 #include <chrono>
 #include <ctime>
 #include <filesystem>
-#include <opencv2/imgcodecs.hpp>
 #include <vector>
+
+#include "drivers/image_codecs.hpp"
 
 namespace labelpose::server {
 
@@ -56,19 +57,10 @@ Result<std::string> DiagnosticsStore::save(const cv::Mat& image, std::uint16_t r
   const std::string name = utc_stamp() + "_id" + std::to_string(request_id) + "_" +
                            (failed ? status_name : std::string("OK")) + ".png";
   const std::string path = (fs::path(options_.dir) / name).string();
-  bool written = false;
-  try {
-    written = cv::imwrite(path, image);
-  } catch (const cv::Exception& e) {
-    std::error_code ec;
-    fs::remove(path, ec);
-    return Error{"diagnostics: " + path + ": " + e.what()};
-  }
-  if (!written) {
-    // A full disk leaves a truncated file behind; it would take the space of the next image.
-    std::error_code ec;
-    fs::remove(path, ec);
-    return Error{"diagnostics: cannot write " + path + " (disk full or not writable?)"};
+  // A file cut short (a full disk) is removed: it would take the space of the next image.
+  std::string why;
+  if (!drivers::write_image_file(path, image, why)) {
+    return Error{"diagnostics: cannot write " + path + " (disk full or not writable?): " + why};
   }
   prune(failed);
   return path;

@@ -14,9 +14,10 @@
 #include <deque>
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
-#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgcodecs.hpp>  // IMWRITE_* only; drivers/image_codecs.hpp encodes
 #include <vector>
 
+#include "drivers/image_codecs.hpp"
 #include "pipeline/annotate.hpp"
 #include "pipeline/rotation_conventions.hpp"
 #include "protocol/plc_client.hpp"
@@ -480,9 +481,11 @@ std::shared_ptr<const std::string> StatusHttpServer::last_jpeg(std::uint16_t* re
   if (fresh) {
     const auto& r = *last.value;
     const double cpu_before_ms = thread_cpu_ms();
-    std::vector<unsigned char> bytes;
+    std::vector<std::uint8_t> bytes;
+    std::string why;
     const cv::Mat image = page_picture(r.left, r.right, r.result, r.settings->calibration);
-    if (!image.empty() && cv::imencode(".jpg", image, bytes, {cv::IMWRITE_JPEG_QUALITY, 80})) {
+    if (!image.empty() &&
+        drivers::encode_image(".jpg", image, bytes, why, {cv::IMWRITE_JPEG_QUALITY, 80})) {
       frame_->jpeg = std::make_shared<const std::string>(bytes.begin(), bytes.end());
       frame_->sequence = last.sequence;
       frame_->request_id = r.outcome.request_id;
@@ -490,7 +493,8 @@ std::shared_ptr<const std::string> StatusHttpServer::last_jpeg(std::uint16_t* re
                     r.outcome.request_id, image.cols, image.rows, bytes.size(),
                     thread_cpu_ms() - cpu_before_ms);
     } else {
-      spdlog::warn("http: JPEG encoding of request {} failed", r.outcome.request_id);
+      spdlog::warn("http: JPEG encoding of request {} failed{}{}", r.outcome.request_id,
+                   why.empty() ? "" : ": ", why);
     }
   }
   *request_id = frame_->request_id;

@@ -41,7 +41,7 @@ endfunction()
 
 add_subdirectory(support)
 labelpose_test_dir(pipeline LIBS labelpose_pipeline)
-labelpose_test_dir(drivers LIBS labelpose_drivers LABELS threads)
+labelpose_test_dir(drivers LIBS labelpose_drivers PNG::PNG LABELS threads)
 labelpose_test_dir(protocol LIBS labelpose_protocol LABELS threads)
 labelpose_test_dir(config LIBS labelpose_config)
 labelpose_test_dir(tools LIBS labelpose_tools)

@@ -6,11 +6,11 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <opencv2/calib3d.hpp>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <optional>
 #include <string>
 
+#include "drivers/image_codecs.hpp"
 #include "pipeline/calib_pairs.hpp"
 #include "pipeline/chessboard_calibration.hpp"
 #include "pipeline/stereo_calibration.hpp"
@@ -125,11 +125,21 @@ Result<CalibrateArgs> parse(const Args& args) {
 }
 
 // Top row: the pair with detected corners. Bottom row: the rectified pair with horizontal
-// epipolar lines; a good calibration puts each corner on the same line in both images.
+// epipolar lines; a good calibration puts each corner on the same line in both images. Empty,
+// with the reason in `why`, when an image cannot be read again.
 cv::Mat annotate_pair(const BoardPair& p, const cv::Size& board, const cv::Mat& map1x,
-                      const cv::Mat& map1y, const cv::Mat& map2x, const cv::Mat& map2y) {
-  cv::Mat left = cv::imread(p.left_path, cv::IMREAD_COLOR);
-  cv::Mat right = cv::imread(p.right_path, cv::IMREAD_COLOR);
+                      const cv::Mat& map1y, const cv::Mat& map2x, const cv::Mat& map2y,
+                      std::string& why) {
+  cv::Mat left = drivers::read_image_file(p.left_path, cv::IMREAD_COLOR, why);
+  if (left.empty()) {
+    why = p.left_path + ": " + why;
+    return {};
+  }
+  cv::Mat right = drivers::read_image_file(p.right_path, cv::IMREAD_COLOR, why);
+  if (right.empty()) {
+    why = p.right_path + ": " + why;
+    return {};
+  }
   cv::Mat rect_left, rect_right;
   cv::remap(left, rect_left, map1x, map1y, cv::INTER_LINEAR);
   cv::remap(right, rect_right, map2x, map2y, cv::INTER_LINEAR);
@@ -273,8 +283,11 @@ int calibrate_command(const Args& args) {
       const auto path = (std::filesystem::path(a.annotate) /
                          (std::filesystem::path(p.left_path).stem().string() + "_pair.jpg"))
                             .string();
-      if (!cv::imwrite(path, annotate_pair(p, a.board, m1x, m1y, m2x, m2y))) {
-        return fail(path + ": cannot write annotated image");
+      std::string why;
+      const cv::Mat annotated = annotate_pair(p, a.board, m1x, m1y, m2x, m2y, why);
+      if (annotated.empty()) return fail(why);
+      if (!drivers::write_image_file(path, annotated, why)) {
+        return fail(why + " (annotated image)");
       }
     }
     std::printf("wrote annotated pairs to %s\n", a.annotate.c_str());

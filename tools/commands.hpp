@@ -3,7 +3,7 @@
 // (0 success, 1 a negative result such as a failed check, 2 bad input or usage).
 #pragma once
 
-#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgcodecs.hpp>  // IMREAD_* only; drivers/image_codecs.hpp decodes
 #include <string>
 #include <vector>
 

@@ -4,10 +4,10 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
-#include <opencv2/imgcodecs.hpp>
 #include <string>
 
 #include "config/pipeline_file.hpp"
+#include "drivers/image_codecs.hpp"
 #include "pipeline/annotate.hpp"
 #include "pipeline/pipeline.hpp"
 #include "pipeline/result_json.hpp"
@@ -156,13 +156,8 @@ int detect_command(const Args& args) {
   }
   if (!annotate_path.empty()) {
     const cv::Mat img = annotate(left, right, result, *calib);
-    bool written = false;
-    try {
-      written = cv::imwrite(annotate_path, img);
-    } catch (const cv::Exception&) {
-      written = false;
-    }
-    if (!written) return fail("--annotate " + annotate_path + ": cannot write");
+    std::string why;
+    if (!drivers::write_image_file(annotate_path, img, why)) return fail("--annotate " + why);
   }
   return 0;
 }

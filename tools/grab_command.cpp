@@ -4,10 +4,10 @@
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
-#include <opencv2/imgcodecs.hpp>
 #include <string>
 
 #include "config/daemon_config.hpp"
+#include "drivers/image_codecs.hpp"
 #include "drivers/json_text.hpp"
 #include "drivers/source_factory.hpp"
 #include "tools/commands.hpp"
@@ -111,8 +111,10 @@ int grab_command(const Args& args) {
     const std::filesystem::path dir(out_dir);
     const auto left = dir / (std::string(stem) + "_left.png");
     const auto right = dir / (std::string(stem) + "_right.png");
-    if (!cv::imwrite(left.string(), f.left.image) || !cv::imwrite(right.string(), f.right.image)) {
-      std::fprintf(stderr, "labelpose grab: cannot write %s\n", left.c_str());
+    std::string why;
+    if (!drivers::write_image_file(left.string(), f.left.image, why) ||
+        !drivers::write_image_file(right.string(), f.right.image, why)) {
+      std::fprintf(stderr, "labelpose grab: %s\n", why.c_str());
       rc = 2;
       break;
     }

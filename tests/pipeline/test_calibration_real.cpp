@@ -5,6 +5,7 @@
 
 #include <catch2/catch.hpp>
 #include <filesystem>
+#include <opencv2/imgcodecs.hpp>
 
 #include "pipeline/calib_check.hpp"
 #include "pipeline/calib_pairs.hpp"
@@ -13,6 +14,12 @@
 namespace {
 
 const std::string kData = LABELPOSE_SHARED_DIR "/data/opencv-stereo-calib";
+
+// The pipeline links no image codec; the command line passes the files driver's reader.
+cv::Mat read_gray(const std::string& path, std::string& why) {
+  why.clear();
+  return cv::imread(path, cv::IMREAD_GRAYSCALE);
+}
 
 }  // namespace
 
@@ -23,8 +30,8 @@ TEST_CASE("calibration of the real OpenCV stereo pairs meets the issue's aim") {
   // below sit a small margin above what we measure.
   REQUIRE(std::filesystem::is_directory(kData));
   const cv::Size board_size(9, 6);
-  auto pairs =
-      labelpose::find_board_pairs(kData + "/left*.jpg", kData + "/right*.jpg", board_size, {});
+  auto pairs = labelpose::find_board_pairs(kData + "/left*.jpg", kData + "/right*.jpg", board_size,
+                                           {}, {}, read_gray);
   REQUIRE(pairs.ok());
   CHECK(pairs->pairs.size() == 13);
   CHECK(pairs->found_count() == 13);
@@ -73,8 +80,8 @@ TEST_CASE("a corrupted view of the real pairs is flagged, and dropping it recali
   // With the defaults no view of this set is an outlier (worst 0.28 px against a median of
   // 0.19 px), so one view is corrupted by 1 px of corner noise in the right image.
   const cv::Size board_size(9, 6);
-  auto pairs =
-      labelpose::find_board_pairs(kData + "/left*.jpg", kData + "/right*.jpg", board_size, {});
+  auto pairs = labelpose::find_board_pairs(kData + "/left*.jpg", kData + "/right*.jpg", board_size,
+                                           {}, {}, read_gray);
   REQUIRE(pairs.ok());
   const labelpose::ChessboardSpec board{board_size, 1.0};
   auto corners = pairs->found_corners();

@@ -8,9 +8,11 @@ else()
 endif()
 if(sources)
   target_include_directories(labelpose_test_support PUBLIC ${PROJECT_SOURCE_DIR})
-  target_link_libraries(labelpose_test_support PUBLIC labelpose_pipeline)
+  # Tests and benchmarks write and read their images with OpenCV directly; the programs of ours
+  # load imgcodecs only on first use (drivers/codec_module.hpp).
+  target_link_libraries(labelpose_test_support PUBLIC labelpose_pipeline opencv_imgcodecs)
   labelpose_set_options(labelpose_test_support)
 else()
   target_include_directories(labelpose_test_support INTERFACE ${PROJECT_SOURCE_DIR})
-  target_link_libraries(labelpose_test_support INTERFACE labelpose_pipeline)
+  target_link_libraries(labelpose_test_support INTERFACE labelpose_pipeline opencv_imgcodecs)
 endif()

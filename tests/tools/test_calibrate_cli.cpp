@@ -249,6 +249,39 @@ TEST_CASE("detect and check-calib refuse a bad image with one line naming it and
   }
 }
 
+TEST_CASE("detect on PNG files loads OpenCV's image codecs only to write --annotate") {
+  // The codecs link 139 libraries, ~100 ms of every start (drivers/codec_module.hpp); the
+  // dynamic loader's own log (LD_DEBUG=files, on stderr) says which files a run loads.
+  TempDir dir("codecs");
+  const std::string sample = LABELPOSE_SOURCE_DIR "/data/sample";
+  const std::string pair = "detect --calib " + sample + "/calib.yaml --left " + sample +
+                           "/scene_000/left.png --right " + sample + "/scene_000/right.png";
+  const std::string loader_log = "LD_DEBUG=files ";
+  const auto cmd = [&](const std::string& args) {
+    const auto out = dir / "stdout.txt", err = dir / "stderr.txt";
+    const std::string line = loader_log + kBinary + " " + args + " >" + out + " 2>" + err;
+    const int status = std::system(line.c_str());
+    Run r;
+    r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    r.out = slurp(out);
+    r.err = slurp(err);
+    return r;
+  };
+  Run r = cmd(pair);
+  REQUIRE(r.exit_code == 0);
+  CHECK(r.out.find(" labels (left ") != std::string::npos);
+  CHECK(r.err.find("libpng16") != std::string::npos);  // the log is there
+  CHECK(r.err.find("libopencv_imgcodecs") == std::string::npos);
+  CHECK(r.err.find("liblabelpose_opencv_codecs") == std::string::npos);
+
+  r = cmd(pair + " --annotate " + (dir / "annotated.png"));
+  REQUIRE(r.exit_code == 0);
+  CHECK(r.err.find("liblabelpose_opencv_codecs") != std::string::npos);
+  const cv::Mat annotated = cv::imread(dir / "annotated.png", cv::IMREAD_COLOR);
+  REQUIRE(!annotated.empty());
+  CHECK(annotated.cols >= 1280);
+}
+
 TEST_CASE("handeye solves robot_from_cam from rendered captures and KUKA poses") {
   TempDir dir("handeye");
   // The rig the images are rendered through, written as the calibration handeye reads.
