@@ -16,7 +16,8 @@ PixelRays::PixelRays(const cv::Matx33d& camera_matrix, const cv::Mat& dist, cv::
       tiles_x_((image_size.width + kTile - 1) / kTile),
       tiles_y_((image_size.height + kTile - 1) / kTile),
       filled_(std::make_unique<std::once_flag[]>(static_cast<size_t>(tiles_x_) * tiles_y_)),
-      table_(static_cast<size_t>(image_size.area())) {}
+      table_(std::make_unique_for_overwrite<double[]>(2 * static_cast<size_t>(image_size.area()))) {
+}
 
 void PixelRays::fill_tile(int tx, int ty) const {
   const int x0 = tx * kTile, y0 = ty * kTile;
@@ -28,8 +29,13 @@ void PixelRays::fill_tile(int tx, int ty) const {
   cv::undistortPoints(px, norm, camera_matrix_, dist_, cv::noArray(), cv::noArray(),
                       precise_undistort_criteria());
   size_t k = 0;
-  for (int y = y0; y < y1; ++y)
-    for (int x = x0; x < x1; ++x) table_[static_cast<size_t>(y) * size_.width + x] = norm[k++];
+  for (int y = y0; y < y1; ++y) {
+    for (int x = x0; x < x1; ++x, ++k) {
+      double* entry = &table_[2 * (static_cast<size_t>(y) * size_.width + x)];
+      entry[0] = norm[k].x;
+      entry[1] = norm[k].y;
+    }
+  }
 }
 
 void PixelRays::lookup(const std::vector<cv::Point>& px, std::vector<cv::Point2d>& out) const {
@@ -47,7 +53,8 @@ void PixelRays::lookup(const std::vector<cv::Point>& px, std::vector<cv::Point2d
     const int tx = p.x / kTile, ty = p.y / kTile;
     std::call_once(filled_[static_cast<size_t>(ty) * tiles_x_ + tx],
                    [this, tx, ty] { fill_tile(tx, ty); });
-    out[i] = table_[static_cast<size_t>(p.y) * size_.width + p.x];
+    const double* entry = &table_[2 * (static_cast<size_t>(p.y) * size_.width + p.x)];
+    out[i] = cv::Point2d(entry[0], entry[1]);
   }
   if (!outside.empty()) {
     std::vector<cv::Point2d> norm;

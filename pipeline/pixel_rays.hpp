@@ -17,7 +17,10 @@ cv::TermCriteria precise_undistort_criteria();
 /// from cv::undistortPoints with precise_undistort_criteria(). The photometric refiner needs them
 /// for every pixel of every label at every frame (about 400 ns a pixel in OpenCV); the pixels are
 /// the same each frame, so they are computed a 32x32 tile at a time on first use and kept
-/// (16 bytes a pixel). The values are exactly those of a direct call. Thread-safe.
+/// (16 bytes a pixel). The table is left unwritten until its tile is filled, so that only the
+/// pages of tiles in use are ever touched: zeroing all 19.7 MB of a 1280x960 camera's took 4 800
+/// page faults, ~20 ms of a `labelpose detect` run. The values are exactly those of a direct
+/// call. Thread-safe.
 class PixelRays {
  public:
   PixelRays(const cv::Matx33d& camera_matrix, const cv::Mat& dist, cv::Size image_size);
@@ -39,7 +42,8 @@ class PixelRays {
   cv::Size size_;
   int tiles_x_ = 0, tiles_y_ = 0;
   std::unique_ptr<std::once_flag[]> filled_;
-  mutable std::vector<cv::Point2d> table_;  // row-major, written once per tile under filled_
+  // Row-major x, y pairs, each written once per tile under filled_ and read only after it.
+  std::unique_ptr<double[]> table_;
 };
 
 }  // namespace labelpose
