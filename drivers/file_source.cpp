@@ -9,6 +9,8 @@
 #include <filesystem>
 #include <opencv2/imgcodecs.hpp>
 #include <sstream>
+#include <system_error>
+#include <thread>
 
 #include "drivers/image_file.hpp"
 #include "drivers/json_text.hpp"
@@ -125,14 +127,24 @@ GrabResult FileSource::grab(std::chrono::milliseconds /*timeout*/) {
   const auto& [left_path, right_path] = pairs_[next_++];
   const int mode = options_.color ? cv::IMREAD_COLOR : cv::IMREAD_GRAYSCALE;
   StereoFrame frame;
-  std::string why;
+  // The two files are decoded at once, one per core: a 1280x960 PNG takes ~13 ms to inflate
+  // here. Where no thread can be started, one after the other.
+  std::string why, right_why;
+  const auto read_right = [&] { frame.right.image = read_image_file(right_path, mode, right_why); };
+  std::thread right_reader;
+  try {
+    right_reader = std::thread(read_right);
+  } catch (const std::system_error&) {
+    read_right();
+  }
   frame.left.image = read_image_file(left_path, mode, why);
+  if (right_reader.joinable()) right_reader.join();
   if (frame.left.image.empty()) {
     return GrabError{GrabErrorCode::kIo, "files: cannot read image '" + left_path + "': " + why};
   }
-  frame.right.image = read_image_file(right_path, mode, why);
   if (frame.right.image.empty()) {
-    return GrabError{GrabErrorCode::kIo, "files: cannot read image '" + right_path + "': " + why};
+    return GrabError{GrabErrorCode::kIo,
+                     "files: cannot read image '" + right_path + "': " + right_why};
   }
   frame.sequence = ++sequence_;
   frame.left.frame_id = frame.right.frame_id = frame.sequence;
