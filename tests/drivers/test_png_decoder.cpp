@@ -34,6 +34,27 @@ unsigned sample(int x, int y, int c, int bit_depth) {
   return (static_cast<unsigned>(x * 37 + y * 101 + c * 53) * 2654435761u >> 7) % (max + 1);
 }
 
+// libpng's calls, in a function of their own: libpng leaves by longjmp on an error, and nothing
+// here lives across it.
+bool write_all(png_structp png, png_infop info, std::FILE* f, const PngKind& kind, int width,
+               int height, png_bytep* rows, png_colorp palette) {
+  if (setjmp(png_jmpbuf(png)) != 0) return false;
+  png_init_io(png, f);
+  png_set_IHDR(png, info, static_cast<png_uint_32>(width), static_cast<png_uint_32>(height),
+               kind.bit_depth, kind.color_type,
+               kind.interlaced ? PNG_INTERLACE_ADAM7 : PNG_INTERLACE_NONE,
+               PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
+  if (kind.color_type == PNG_COLOR_TYPE_PALETTE) {
+    png_byte alpha[2] = {0, 128};
+    png_set_PLTE(png, info, palette, 16);
+    png_set_tRNS(png, info, alpha, 2, nullptr);
+  }
+  png_write_info(png, info);
+  png_write_image(png, rows);
+  png_write_end(png, nullptr);
+  return true;
+}
+
 // Writes a `width` x `height` PNG of `kind` with libpng, the writer most tools use. A palette
 // image has 16 colours, a tRNS chunk on two of them.
 bool write_png(const std::string& path, const PngKind& kind, int width, int height) {
@@ -77,28 +98,12 @@ bool write_png(const std::string& path, const PngKind& kind, int width, int heig
     }
   }
   png_color palette[16];
-  png_byte alpha[2] = {0, 128};
-  bool ok = false;
-  if (setjmp(png_jmpbuf(png)) == 0) {
-    png_init_io(png, f);
-    png_set_IHDR(png, info, static_cast<png_uint_32>(width), static_cast<png_uint_32>(height),
-                 kind.bit_depth, kind.color_type,
-                 kind.interlaced ? PNG_INTERLACE_ADAM7 : PNG_INTERLACE_NONE,
-                 PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
-    if (kind.color_type == PNG_COLOR_TYPE_PALETTE) {
-      for (int i = 0; i < 16; ++i) {
-        palette[i] = {static_cast<png_byte>(sample(i, 0, 0, 8)),
-                      static_cast<png_byte>(sample(i, 0, 1, 8)),
-                      static_cast<png_byte>(sample(i, 0, 2, 8))};
-      }
-      png_set_PLTE(png, info, palette, 16);
-      png_set_tRNS(png, info, alpha, 2, nullptr);
-    }
-    png_write_info(png, info);
-    png_write_image(png, rows.data());
-    png_write_end(png, nullptr);
-    ok = true;
+  for (int i = 0; i < 16; ++i) {
+    palette[i] = {static_cast<png_byte>(sample(i, 0, 0, 8)),
+                  static_cast<png_byte>(sample(i, 0, 1, 8)),
+                  static_cast<png_byte>(sample(i, 0, 2, 8))};
   }
+  const bool ok = write_all(png, info, f, kind, width, height, rows.data(), palette);
   png_destroy_write_struct(&png, &info);
   std::fclose(f);
   return ok;
