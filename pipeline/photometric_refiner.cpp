@@ -158,7 +158,9 @@ struct Problem {
   cv::Vec3d T;
   double fb = 1;  // focal length times baseline: inverse depth times fb is about disparity (px)
   const Level* level = nullptr;
-  const cv::Mat* saturated = nullptr;  // full-resolution right mask (CV_8U), level 0 only
+  // Right pixels at or over saturation_grey (CV_8U), over the right region of interest (its pixel
+  // (0, 0) is right_origin); level 0 only.
+  const cv::Mat* saturated = nullptr;
   cv::Point right_origin;
   double huber_k = 10;
   int saturation_grey = 250;
@@ -199,7 +201,9 @@ Accumulation accumulate(const Problem& pb, const std::vector<Sample>& samples, c
     double ir = 0, gxr = 0, gyr = 0;
     if (!sample_bilinear<float>(lv.img, lu, lv_, ir)) continue;
     if (pb.saturated) {
-      const int iu = static_cast<int>(std::lround(u)), iv = static_cast<int>(std::lround(v));
+      // Inside the mask: level 0 samples lie within the region (sample_bilinear above).
+      const int iu = static_cast<int>(std::lround(u)) - pb.right_origin.x,
+                iv = static_cast<int>(std::lround(v)) - pb.right_origin.y;
       if (iu >= 0 && iv >= 0 && iu < pb.saturated->cols && iv < pb.saturated->rows &&
           pb.saturated->at<std::uint8_t>(iv, iu))
         continue;
@@ -339,7 +343,8 @@ PlaneRefinement refine_plane_photometric(const cv::Mat& left_gray, const cv::Mat
   const std::vector<Level> right_pyr =
       build_pyramid(right_gray, right_roi, sigma_right, options.levels);
   cv::Mat saturated;
-  cv::compare(right_gray, options.saturation_grey, saturated, cv::CMP_GE);
+  // Over the right region only: the whole image used to be compared, once per label.
+  cv::compare(right_gray(right_roi), options.saturation_grey, saturated, cv::CMP_GE);
   cv::Mat left_saturated;
   cv::compare(left_gray(left_roi), options.saturation_grey, left_saturated, cv::CMP_GE);
   cv::dilate(left_saturated, left_saturated, cv::Mat());
