@@ -93,14 +93,6 @@ function(labelpose_set_options target)
     set(uninstrumented TRUE)
   endif()
   get_target_property(type ${target} TYPE)
-  # Programs find the image codec module (drivers/CMakeLists.txt) through their RUNPATH, the same
-  # relative path in the build tree as installed (<prefix>/bin -> <prefix>/<libdir>/labelpose), so
-  # nothing is rewritten at install (CMake would pad the build tree's RUNPATH with an empty entry,
-  # which the loader takes for the working directory).
-  if(type STREQUAL "EXECUTABLE")
-    set_target_properties(${target} PROPERTIES BUILD_WITH_INSTALL_RPATH ON
-                          INSTALL_RPATH "$ORIGIN/${LABELPOSE_MODULE_FROM_BINDIR}")
-  endif()
   # TSan builds: every program runs OpenCV serially (cmake/tsan_serial_opencv.cpp says why).
   if(LABELPOSE_SANITIZE STREQUAL "thread" AND type STREQUAL "EXECUTABLE")
     target_sources(${target} PRIVATE ${PROJECT_SOURCE_DIR}/cmake/tsan_serial_opencv.cpp)

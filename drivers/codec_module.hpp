@@ -20,8 +20,11 @@ namespace labelpose::drivers {
 
 /// Bumped whenever CodecTable changes: a module from another build is refused, not called.
 inline constexpr int kCodecModuleAbi = 1;
-/// The module's file name; the dynamic loader finds it through the programs' RUNPATH
-/// ($ORIGIN/../lib/labelpose with the default prefix, in the build tree and installed alike).
+/// The module's file name. Programs load it by its full path, from their own directory
+/// (/proc/self/exe) and the relative path to <libdir>/labelpose that CMake computed:
+/// ../lib/labelpose with the default prefix, in the build tree and installed alike. Not through
+/// RUNPATH: under ASan and TSan the sanitizer's runtime makes the dlopen call, and the loader
+/// then searches the runtime's paths, not the program's.
 inline constexpr const char* kCodecModuleFile = "liblabelpose_opencv_codecs.so";
 /// The one symbol the module exports: `const CodecTable* labelpose_codec_table()`.
 inline constexpr const char* kCodecModuleSymbol = "labelpose_codec_table";

@@ -4,8 +4,10 @@
 
 #include <dlfcn.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
+#include <vector>
 
 #include "drivers/codec_module.hpp"
 
@@ -18,14 +20,35 @@ struct LoadedModule {
   std::string error;
 };
 
+// Where the module may be: beside the program's directory, as CMake laid out the build tree and
+// the installed prefix (drivers/codec_module.hpp). Empty when the program's path is unknown.
+std::vector<std::filesystem::path> module_paths() {
+  std::error_code ec;
+  const std::filesystem::path exe = std::filesystem::read_symlink("/proc/self/exe", ec);
+  std::vector<std::filesystem::path> out;
+  if (ec) return out;
+  for (const char* rel :
+       {LABELPOSE_CODEC_MODULE_FROM_BINDIR, LABELPOSE_CODEC_MODULE_FROM_SBINDIR}) {
+    const auto p = (exe.parent_path() / rel / kCodecModuleFile).lexically_normal();
+    if (std::find(out.begin(), out.end(), p) == out.end()) out.push_back(p);
+  }
+  return out;
+}
+
 LoadedModule load_module() {
   LoadedModule m;
-  // Never unloaded: OpenCV's codecs keep state of their own until the process ends.
-  void* handle = dlopen(kCodecModuleFile, RTLD_NOW | RTLD_LOCAL);
-  if (handle == nullptr) {
+  void* handle = nullptr;
+  std::string tried;
+  for (const auto& path : module_paths()) {
+    // Never unloaded: OpenCV's codecs keep state of their own until the process ends.
+    handle = dlopen(path.c_str(), RTLD_NOW | RTLD_LOCAL);
+    if (handle != nullptr) break;
     const char* e = dlerror();
-    m.error = std::string("the image codec module cannot be loaded: ") +
-              (e != nullptr ? e : kCodecModuleFile);
+    tried += std::string(tried.empty() ? "" : "; ") + (e != nullptr ? e : path.c_str());
+  }
+  if (handle == nullptr) {
+    m.error = "the image codec module cannot be loaded: " +
+              (tried.empty() ? std::string("the program's own path is unknown") : tried);
     return m;
   }
   using Entry = const CodecTable* (*)();

@@ -21,11 +21,4 @@ target_compile_definitions(labelpose_server PRIVATE LABELPOSE_VERSION="${PROJECT
 add_executable(labelposed ${CMAKE_CURRENT_SOURCE_DIR}/labelposed_main.cpp)
 target_link_libraries(labelposed PRIVATE labelpose_server)
 labelpose_set_options(labelposed)
-# Installed in sbin/, not bin/: its own way to the image codec module where that differs (it is
-# built into bin/ with the others, so the build tree's copy then gets its RUNPATH at install).
-if(NOT LABELPOSE_MODULE_FROM_SBINDIR STREQUAL LABELPOSE_MODULE_FROM_BINDIR)
-  set_target_properties(labelposed PROPERTIES BUILD_WITH_INSTALL_RPATH OFF
-    BUILD_RPATH "$ORIGIN/${LABELPOSE_MODULE_FROM_BINDIR}"
-    INSTALL_RPATH "$ORIGIN/${LABELPOSE_MODULE_FROM_SBINDIR}")
-endif()
 install(TARGETS labelposed RUNTIME DESTINATION ${CMAKE_INSTALL_SBINDIR})
