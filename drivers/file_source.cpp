@@ -124,7 +124,10 @@ GrabResult FileSource::grab(std::chrono::milliseconds /*timeout*/) {
     if (!options_.loop) return GrabError{GrabErrorCode::kEndOfData, "files: no more pairs"};
     next_ = 0;
   }
-  const auto& [left_path, right_path] = pairs_[next_++];
+  // Named, not a structured binding: clang 14 (CI's fuzz build) cannot capture one in a lambda.
+  const std::string& left_path = pairs_[next_].first;
+  const std::string& right_path = pairs_[next_].second;
+  ++next_;
   const int mode = options_.color ? cv::IMREAD_COLOR : cv::IMREAD_GRAYSCALE;
   StereoFrame frame;
   // The two files are decoded at once, one per core: a 1280x960 PNG takes ~13 ms to inflate
