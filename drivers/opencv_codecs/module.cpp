@@ -8,34 +8,41 @@
 
 namespace {
 
+// `f` with OpenCV's exceptions and std::bad_alloc turned into false and a reason: neither may
+// cross into the programs, whose camera and HTTP threads would end.
+template <typename F>
+bool guarded(const char* doing, std::string& why, F&& f) {
+  try {
+    return f();
+  } catch (const cv::Exception& e) {
+    why = e.err;
+  } catch (const std::bad_alloc&) {
+    why = std::string("out of memory while ") + doing;
+  }
+  return false;
+}
+
 bool decode(const std::uint8_t* data, std::size_t size, int imread_mode, cv::Mat& out,
             std::string& why) {
-  try {
+  const bool ok = guarded("decoding", why, [&] {
     const cv::Mat bytes(1, static_cast<int>(size), CV_8UC1, const_cast<std::uint8_t*>(data));
     out = cv::imdecode(bytes, imread_mode);
     if (out.empty()) why = "OpenCV cannot decode it";
     return !out.empty();
-  } catch (const cv::Exception& e) {
-    why = e.err;
-  } catch (const std::bad_alloc&) {
-    why = "out of memory while decoding";
-  }
-  out.release();
-  return false;
+  });
+  if (!ok) out.release();
+  return ok;
 }
 
 bool encode(const char* ext, const cv::Mat& image, const std::vector<int>& params,
             std::vector<std::uint8_t>& out, std::string& why) {
-  try {
+  const bool ok = guarded("encoding", why, [&] {
     if (cv::imencode(ext, image, out, params)) return true;
     why = std::string("OpenCV cannot encode it as ") + ext;
-  } catch (const cv::Exception& e) {
-    why = e.err;
-  } catch (const std::bad_alloc&) {
-    why = "out of memory while encoding";
-  }
-  out.clear();
-  return false;
+    return false;
+  });
+  if (!ok) out.clear();
+  return ok;
 }
 
 }  // namespace

@@ -51,9 +51,10 @@ struct TempDir {
   [[nodiscard]] std::string operator/(const std::string& f) const { return (path / f).string(); }
 };
 
-Run run(const TempDir& dir, const std::string& args) {
+// `env`: variable assignments for the shell to put before the command ("LD_DEBUG=files ").
+Run run(const TempDir& dir, const std::string& args, const std::string& env = "") {
   const auto out = dir / "stdout.txt", err = dir / "stderr.txt";
-  const std::string cmd = kBinary + " " + args + " >" + out + " 2>" + err;
+  const std::string cmd = env + kBinary + " " + args + " >" + out + " 2>" + err;
   const int status = std::system(cmd.c_str());
   Run r;
   r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
@@ -257,24 +258,14 @@ TEST_CASE("detect on PNG files loads OpenCV's image codecs only to write --annot
   const std::string pair = "detect --calib " + sample + "/calib.yaml --left " + sample +
                            "/scene_000/left.png --right " + sample + "/scene_000/right.png";
   const std::string loader_log = "LD_DEBUG=files ";
-  const auto cmd = [&](const std::string& args) {
-    const auto out = dir / "stdout.txt", err = dir / "stderr.txt";
-    const std::string line = loader_log + kBinary + " " + args + " >" + out + " 2>" + err;
-    const int status = std::system(line.c_str());
-    Run r;
-    r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-    r.out = slurp(out);
-    r.err = slurp(err);
-    return r;
-  };
-  Run r = cmd(pair);
+  Run r = run(dir, pair, loader_log);
   REQUIRE(r.exit_code == 0);
   CHECK(r.out.find(" labels (left ") != std::string::npos);
   CHECK(r.err.find("libpng16") != std::string::npos);  // the log is there
   CHECK(r.err.find("libopencv_imgcodecs") == std::string::npos);
   CHECK(r.err.find("liblabelpose_opencv_codecs") == std::string::npos);
 
-  r = cmd(pair + " --annotate " + (dir / "annotated.png"));
+  r = run(dir, pair + " --annotate " + (dir / "annotated.png"), loader_log);
   REQUIRE(r.exit_code == 0);
   CHECK(r.err.find("liblabelpose_opencv_codecs") != std::string::npos);
   const cv::Mat annotated = cv::imread(dir / "annotated.png", cv::IMREAD_COLOR);
