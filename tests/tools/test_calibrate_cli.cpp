@@ -273,6 +273,34 @@ TEST_CASE("detect on PNG files loads OpenCV's image codecs only to write --annot
   CHECK(annotated.cols >= 1280);
 }
 
+TEST_CASE("detect without the codec module beside it: PNG still works, JPEG names the module") {
+  // The program copied where no lib/labelpose/ is: an install that lost the module.
+  TempDir dir("no_module");
+  fs::create_directories(dir.path / "bin");
+  const std::string copy = dir / "bin/labelpose";
+  fs::copy_file(kBinary, copy);
+  const std::string sample = LABELPOSE_SOURCE_DIR "/data/sample";
+  const std::string calib = " --calib " + sample + "/calib.yaml";
+  const auto run_copy = [&](const std::string& args) {
+    const std::string cmd =
+        copy + " " + args + " >" + (dir / "stdout.txt") + " 2>" + (dir / "stderr.txt");
+    const int status = std::system(cmd.c_str());
+    return std::pair{WIFEXITED(status) ? WEXITSTATUS(status) : -1, slurp(dir / "stderr.txt")};
+  };
+  auto [code, err] = run_copy("detect" + calib + " --left " + sample + "/scene_000/left.png" +
+                              " --right " + sample + "/scene_000/right.png");
+  CHECK(code == 0);
+  CHECK(err.empty());
+  std::tie(code, err) = run_copy("detect" + calib + " --left " + kData + "/left01.jpg" +
+                                 " --right " + sample + "/scene_000/right.png");
+  CHECK(code == 2);
+  CHECK(lines(err) == 1);
+  CHECK(err.find(kData + "/left01.jpg") != std::string::npos);
+  CHECK(err.find("the image codec module cannot be loaded") != std::string::npos);
+  CHECK(err.find((dir.path / "lib/labelpose/liblabelpose_opencv_codecs.so").string()) !=
+        std::string::npos);
+}
+
 TEST_CASE("handeye solves robot_from_cam from rendered captures and KUKA poses") {
   TempDir dir("handeye");
   // The rig the images are rendered through, written as the calibration handeye reads.
