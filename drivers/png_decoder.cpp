@@ -42,10 +42,13 @@ void read_bytes(png_structp png, png_bytep out, png_size_t n) {
 // them without a word.
 void on_warning(png_structp /*png*/, png_const_charp /*message*/) {}
 
-// Everything libpng may leave by longjmp happens in here, and no object with a destructor is
-// made here: the image, its row pointers and the reader are the caller's.
-bool read_rows(png_structp png, png_infop info, png_bytep* rows, std::uint32_t width,
-               std::uint32_t height, int channels) {
+// libpng leaves by longjmp on an error, so each call of it happens in one of the two functions
+// below, which make no object with a destructor: the image, its row pointers and the reader are
+// the caller's. The first reads the header chunks (their CRCs checked) and sets the transforms;
+// only then does the caller allocate the image, so that a corrupt header costs no allocation of
+// the size it claims.
+bool read_header(png_structp png, png_infop info, std::uint32_t width, std::uint32_t height,
+                 int channels) {
   if (setjmp(png_jmpbuf(png))) return false;
   png_read_info(png, info);
   if (png_get_image_width(png, info) != width || png_get_image_height(png, info) != height)
@@ -70,6 +73,11 @@ bool read_rows(png_structp png, png_infop info, png_bytep* rows, std::uint32_t w
   png_read_update_info(png, info);
   if (png_get_rowbytes(png, info) != static_cast<png_size_t>(width) * channels)
     png_error(png, "its rows do not decode to the expected size");
+  return true;
+}
+
+bool read_pixels(png_structp png, png_bytep* rows) {
+  if (setjmp(png_jmpbuf(png))) return false;
   png_read_image(png, rows);
   png_read_end(png, nullptr);
   return true;
@@ -81,20 +89,6 @@ cv::Mat decode_png(std::span<const std::uint8_t> bytes, std::uint32_t width, std
                    bool color, std::string& why) {
   why.clear();
   const int channels = color ? 3 : 1;
-  cv::Mat image;
-  std::vector<png_bytep> rows;
-  try {
-    image.create(static_cast<int>(height), static_cast<int>(width), CV_8UC(channels));
-    rows.resize(height);
-  } catch (const cv::Exception& e) {
-    why = e.err;
-    return {};
-  } catch (const std::bad_alloc&) {
-    why = "out of memory while decoding";
-    return {};
-  }
-  for (std::uint32_t y = 0; y < height; ++y) rows[y] = image.ptr(static_cast<int>(y));
-
   Source source{bytes.data(), bytes.size(), 0};
   Failure failure{};
   png_structp png = png_create_read_struct(PNG_LIBPNG_VER_STRING, &failure, on_error, on_warning);
@@ -105,7 +99,25 @@ cv::Mat decode_png(std::span<const std::uint8_t> bytes, std::uint32_t width, std
     return {};
   }
   png_set_read_fn(png, &source, read_bytes);
-  const bool ok = read_rows(png, info, rows.data(), width, height, channels);
+  cv::Mat image;
+  std::vector<png_bytep> rows;
+  bool ok = read_header(png, info, width, height, channels);
+  if (ok) {
+    try {
+      image.create(static_cast<int>(height), static_cast<int>(width), CV_8UC(channels));
+      rows.resize(height);
+    } catch (const cv::Exception& e) {
+      why = e.err;
+    } catch (const std::bad_alloc&) {
+      why = "out of memory while decoding";
+    }
+    if (!why.empty()) {
+      png_destroy_read_struct(&png, &info, nullptr);
+      return {};
+    }
+    for (std::uint32_t y = 0; y < height; ++y) rows[y] = image.ptr(static_cast<int>(y));
+    ok = read_pixels(png, rows.data());
+  }
   png_destroy_read_struct(&png, &info, nullptr);
   if (!ok) {
     why = std::string("its PNG data cannot be decoded (") + failure.text + ")";
