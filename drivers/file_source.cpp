@@ -9,8 +9,7 @@
 #include <filesystem>
 #include <opencv2/imgcodecs.hpp>
 #include <sstream>
-#include <system_error>
-#include <thread>
+#include <utility>
 
 #include "drivers/image_file.hpp"
 #include "drivers/json_text.hpp"
@@ -124,31 +123,20 @@ GrabResult FileSource::grab(std::chrono::milliseconds /*timeout*/) {
     if (!options_.loop) return GrabError{GrabErrorCode::kEndOfData, "files: no more pairs"};
     next_ = 0;
   }
-  // Named, not a structured binding: clang 14 (CI's fuzz build) cannot capture one in a lambda.
-  const std::string& left_path = pairs_[next_].first;
-  const std::string& right_path = pairs_[next_].second;
-  ++next_;
+  const auto& [left_path, right_path] = pairs_[next_++];
   const int mode = options_.color ? cv::IMREAD_COLOR : cv::IMREAD_GRAYSCALE;
   StereoFrame frame;
-  // The two files are decoded at once, one per core: a 1280x960 PNG takes ~13 ms to inflate
-  // here. Where no thread can be started, one after the other.
-  std::string why, right_why;
-  const auto read_right = [&] { frame.right.image = read_image_file(right_path, mode, right_why); };
-  std::thread right_reader;
-  try {
-    right_reader = std::thread(read_right);
-  } catch (const std::system_error&) {
-    read_right();
-  }
-  frame.left.image = read_image_file(left_path, mode, why);
-  if (right_reader.joinable()) right_reader.join();
-  if (frame.left.image.empty()) {
-    return GrabError{GrabErrorCode::kIo, "files: cannot read image '" + left_path + "': " + why};
-  }
-  if (frame.right.image.empty()) {
+  ImageFilePair images = read_image_file_pair(left_path, right_path, mode);
+  if (images.left.empty()) {
     return GrabError{GrabErrorCode::kIo,
-                     "files: cannot read image '" + right_path + "': " + right_why};
+                     "files: cannot read image '" + left_path + "': " + images.left_why};
   }
+  if (images.right.empty()) {
+    return GrabError{GrabErrorCode::kIo,
+                     "files: cannot read image '" + right_path + "': " + images.right_why};
+  }
+  frame.left.image = std::move(images.left);
+  frame.right.image = std::move(images.right);
   frame.sequence = ++sequence_;
   frame.left.frame_id = frame.right.frame_id = frame.sequence;
   frame.left.timestamp_ns = frame.right.timestamp_ns = static_cast<std::int64_t>(

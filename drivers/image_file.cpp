@@ -7,6 +7,8 @@
 #include <fstream>
 #include <new>
 #include <opencv2/imgcodecs.hpp>  // IMREAD_* only; the codecs are in drivers/image_codecs.hpp
+#include <system_error>
+#include <thread>
 #include <variant>
 #include <vector>
 
@@ -69,6 +71,23 @@ cv::Mat read_image_file(const std::string& path, int imread_mode, std::string& w
   cv::Mat image = decode_with_opencv(data, imread_mode, why);
   if (image.empty()) why = "its " + h.format + " data cannot be decoded (" + why + ")";
   return image;
+}
+
+ImageFilePair read_image_file_pair(const std::string& left_path, const std::string& right_path,
+                                   int imread_mode) {
+  ImageFilePair pair;
+  const auto read_right = [&] {
+    pair.right = read_image_file(right_path, imread_mode, pair.right_why);
+  };
+  std::thread right_reader;
+  try {
+    right_reader = std::thread(read_right);
+  } catch (const std::system_error&) {
+    read_right();
+  }
+  pair.left = read_image_file(left_path, imread_mode, pair.left_why);
+  if (right_reader.joinable()) right_reader.join();
+  return pair;
 }
 
 }  // namespace labelpose::drivers

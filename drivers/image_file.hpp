@@ -23,4 +23,15 @@ inline constexpr std::uint64_t kMaxImageFileBytes = std::uint64_t{1} << 30;
 /// std::bad_alloc become a reason too.
 cv::Mat read_image_file(const std::string& path, int imread_mode, std::string& why);
 
+/// A stereo pair's two files, each read as read_image_file reads it, with its own reason.
+struct ImageFilePair {
+  cv::Mat left, right;
+  std::string left_why, right_why;
+};
+
+/// Both files read at once, the right one on a thread of its own (one after the other where no
+/// thread can be started): a 1280x960 PNG takes ~13 ms to inflate here.
+ImageFilePair read_image_file_pair(const std::string& left_path, const std::string& right_path,
+                                   int imread_mode);
+
 }  // namespace labelpose::drivers

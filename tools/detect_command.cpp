@@ -5,7 +5,6 @@
 #include <filesystem>
 #include <fstream>
 #include <string>
-#include <thread>
 
 #include "config/pipeline_file.hpp"
 #include "drivers/image_codecs.hpp"
@@ -31,15 +30,10 @@ int fail(const std::string& message) {
   return 2;
 }
 
-cv::Mat read_image(const std::string& path, const char* which, std::string& error) {
-  if (!std::filesystem::is_regular_file(path)) {
-    error = std::string(which) + " image " + path + ": no such file";
-    return {};
-  }
-  std::string why;
-  cv::Mat img = read_gray_image(path, why);
-  if (img.empty()) error = std::string(which) + " image " + path + ": " + why;
-  return img;
+// Why the `which` image at `path` was not read, in one line.
+std::string read_failure(const std::string& path, const char* which, const std::string& why) {
+  return std::string(which) + " image " + path + ": " +
+         (std::filesystem::is_regular_file(path) ? why : "no such file");
 }
 
 void print_summary(const PipelineResult& r) {
@@ -128,14 +122,14 @@ int detect_command(const Args& args) {
     }
   }
 
-  // The two files are decoded at once, one per core: a 1280x960 PNG takes ~13 ms to inflate here.
-  std::string left_error, right_error;
-  cv::Mat right;
-  std::thread right_reader([&] { right = read_image(right_path, "right", right_error); });
-  const cv::Mat left = read_image(left_path, "left", left_error);
-  right_reader.join();
-  if (left.empty()) return fail(left_error);
-  if (right.empty()) return fail(right_error);
+  // Read as the files driver reads a pair (the header's size checked before decoding, both at
+  // once).
+  const drivers::ImageFilePair images =
+      drivers::read_image_file_pair(left_path, right_path, cv::IMREAD_GRAYSCALE);
+  if (images.left.empty()) return fail(read_failure(left_path, "left", images.left_why));
+  if (images.right.empty()) return fail(read_failure(right_path, "right", images.right_why));
+  const cv::Mat& left = images.left;
+  const cv::Mat& right = images.right;
   if (auto st = check_image_size(*calib, left.cols, left.rows); !st) {
     return fail("left image " + left_path + ": " + st.error());
   }
