@@ -31,9 +31,9 @@ void PixelRays::fill_tile(int tx, int ty) const {
   size_t k = 0;
   for (int y = y0; y < y1; ++y) {
     for (int x = x0; x < x1; ++x, ++k) {
-      double* entry = &table_[2 * (static_cast<size_t>(y) * size_.width + x)];
-      entry[0] = norm[k].x;
-      entry[1] = norm[k].y;
+      double* e = entry(x, y);
+      e[0] = norm[k].x;
+      e[1] = norm[k].y;
     }
   }
 }
@@ -53,8 +53,8 @@ void PixelRays::lookup(const std::vector<cv::Point>& px, std::vector<cv::Point2d
     const int tx = p.x / kTile, ty = p.y / kTile;
     std::call_once(filled_[static_cast<size_t>(ty) * tiles_x_ + tx],
                    [this, tx, ty] { fill_tile(tx, ty); });
-    const double* entry = &table_[2 * (static_cast<size_t>(p.y) * size_.width + p.x)];
-    out[i] = cv::Point2d(entry[0], entry[1]);
+    const double* e = entry(p.x, p.y);
+    out[i] = cv::Point2d(e[0], e[1]);
   }
   if (!outside.empty()) {
     std::vector<cv::Point2d> norm;

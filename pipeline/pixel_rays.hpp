@@ -18,9 +18,9 @@ cv::TermCriteria precise_undistort_criteria();
 /// for every pixel of every label at every frame (about 400 ns a pixel in OpenCV); the pixels are
 /// the same each frame, so they are computed a 32x32 tile at a time on first use and kept
 /// (16 bytes a pixel). The table is left unwritten until its tile is filled, so that only the
-/// pages of tiles in use are ever touched: zeroing all 19.7 MB of a 1280x960 camera's took 4 800
-/// page faults, ~20 ms of a `labelpose detect` run. The values are exactly those of a direct
-/// call. Thread-safe.
+/// pages of tiles in use are ever touched: zeroing all 19.7 MB of a 1280x960 camera's (4 800
+/// pages) cost a `labelpose detect` run 3 200 page faults more than filling its tiles does. The
+/// values are exactly those of a direct call. Thread-safe.
 class PixelRays {
  public:
   PixelRays(const cv::Matx33d& camera_matrix, const cv::Mat& dist, cv::Size image_size);
@@ -36,6 +36,10 @@ class PixelRays {
  private:
   static constexpr int kTile = 32;
   void fill_tile(int tx, int ty) const;
+  // The table's x, y pair of pixel (x, y).
+  [[nodiscard]] double* entry(int x, int y) const {
+    return &table_[2 * (static_cast<size_t>(y) * size_.width + x)];
+  }
 
   cv::Matx33d camera_matrix_;
   cv::Mat dist_;
