@@ -272,14 +272,22 @@ bool find_inner_label(const cv::Mat& gray, const LabelQuad& outer, const Detecti
   const int paper = quantile(hist, n, 0.95);
   // A label's band may carry print (a frame, a barcode at the edge), but paper shows through in
   // much of it; a box's band is cardboard all round.
-  if (paper_over_band != nullptr) *paper_over_band = paper - quantile(ring_hist, n_ring, 0.75);
+  const double over_band = paper - quantile(ring_hist, n_ring, 0.75);
+  if (paper_over_band != nullptr) *paper_over_band = over_band;
   if (paper - box_level < 0.5 * o.min_contrast) return false;
   const cv::Mat k =
       cv::getStructuringElement(cv::MORPH_RECT, cv::Size(2 * close_px + 1, 2 * close_px + 1));
-  auto at_level = [&](double level) {
+  // `with_ink`: print counts as label too (what is darker than the box by as much as the paper
+  // threshold is above it).
+  auto at_level = [&](double level, bool with_ink) {
     const int thr = static_cast<int>(box_level + level * (paper - box_level));
     cv::Mat bright;
     cv::threshold(roi, bright, thr, 255, cv::THRESH_BINARY);
+    if (with_ink) {
+      cv::Mat ink;
+      cv::threshold(roi, ink, 2 * box_level - thr, 255, cv::THRESH_BINARY_INV);
+      bright |= ink;
+    }
     bright &= mask;
     cv::morphologyEx(bright, bright, cv::MORPH_CLOSE, k);
     std::vector<std::vector<cv::Point>> contours;
@@ -313,9 +321,13 @@ bool find_inner_label(const cv::Mat& gray, const LabelQuad& outer, const Detecti
     return true;
   };
   for (const double level : kInnerLabelLevels) {
-    if (at_level(level)) return true;
+    if (at_level(level, false)) return true;
   }
-  return false;
+  // A label whose print (a barcode, a dark block) reaches its outline leaves only a blurred,
+  // 1-2 px paper margin there, under every threshold above: the paper alone is notched and fails
+  // the solidity test (bench seed 1010, label 12). With a cardboard band along the outline (a box,
+  // not a label), paper and print together against the cardboard give the label's outline.
+  return over_band >= o.min_contrast && at_level(kInnerLabelLevels[1], true);
 }
 
 }  // namespace

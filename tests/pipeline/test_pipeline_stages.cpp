@@ -151,6 +151,20 @@ TEST_CASE("detector finds a framed, densely printed label at the lowest threshol
   CHECK(quad_gap(det.detect(scene.left), truth.pose.corners_left_px) < 4.0);
 }
 
+// Scene seed 1010, label 12 (paper geometry): 73 x 55 mm, 47 x 27 px, tilted 50 degrees, a
+// barcode along one long side and a dark block at a corner, each with a paper margin of a pixel or
+// two that the blur greys to within a few levels of the box. Paper alone, at every threshold, is
+// notched there and fails the solidity test; paper and print together against the cardboard give
+// the label's outline. The box's corners are 18 px from the label's.
+TEST_CASE("detector finds a label whose print reaches its outline inside its box", "[pipeline]") {
+  const auto scene =
+      testing::render_scene(testing::RigGeometry::paper(), testing::SceneOptions{}, 1010);
+  const auto& truth = visible_label(scene, 12);
+  LabelDetector det(DetectionOptions{});
+  CHECK(quad_gap(det.detect(scene.left), truth.pose.corners_left_px) < 4.0);
+  CHECK(quad_gap(det.detect(scene.right), truth.pose.corners_right_px) < 4.0);
+}
+
 TEST_CASE("detector drops a label touching the image border", "[pipeline]") {
   const auto label = rotated_rect({40, 240}, 140, 90, 10);  // left part outside the image
   const cv::Mat img = draw_scene(label, nullptr, 2);
