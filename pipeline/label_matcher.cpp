@@ -97,11 +97,29 @@ LabelFeatures extract_label_features(const cv::Mat& gray, const LabelQuad& quad,
     cv::resize(gray(box), crop, cv::Size(), scale, scale, cv::INTER_AREA);
     cv::resize(mask, small_mask, crop.size(), 0, 0, cv::INTER_NEAREST);
   }
-  for (double contrast : {kSiftContrast, kSiftContrast / 3}) {
-    auto sift = cv::SIFT::create(options.max_features_per_label, 3, contrast);
-    f.keypoints.clear();
-    sift->detectAndCompute(crop, small_mask, f.keypoints, f.descriptors);
-    if (static_cast<int>(f.keypoints.size()) >= options.min_features_per_label) break;
+  // SIFT at kSiftContrast, and again at a third of it when that gives fewer than
+  // min_features_per_label, in one pass: a keypoint passes OpenCV's contrast test when its
+  // response (|DoG| at the extremum) times the layers per octave reaches the threshold, and the
+  // strongest max_features_per_label of the low threshold's keypoints hold every one of the
+  // strongest at the high threshold. The pyramid is built once (most label crops at the paper
+  // geometry took the second pass, a whole second SIFT).
+  constexpr int kOctaveLayers = 3;
+  auto sift = cv::SIFT::create(options.max_features_per_label, kOctaveLayers, kSiftContrast / 3);
+  sift->detectAndCompute(crop, small_mask, f.keypoints, f.descriptors);
+  std::vector<int> strong;
+  for (int k = 0; k < static_cast<int>(f.keypoints.size()); ++k) {
+    if (f.keypoints[k].response * kOctaveLayers >= kSiftContrast) strong.push_back(k);
+  }
+  if (static_cast<int>(strong.size()) >= options.min_features_per_label &&
+      strong.size() < f.keypoints.size()) {
+    std::vector<cv::KeyPoint> kept;
+    cv::Mat desc(static_cast<int>(strong.size()), f.descriptors.cols, f.descriptors.type());
+    for (int i = 0; i < static_cast<int>(strong.size()); ++i) {
+      kept.push_back(f.keypoints[strong[i]]);
+      f.descriptors.row(strong[i]).copyTo(desc.row(i));
+    }
+    f.keypoints = std::move(kept);
+    f.descriptors = desc;
   }
   const float inv = static_cast<float>(1.0 / scale);
   for (auto& k : f.keypoints) {

@@ -199,6 +199,52 @@ TEST_CASE("detector reports a cut-corner label as its full rectangle", "[pipelin
   for (const auto& p : rect) CHECK(nearest(r.corners_px, p) < 0.5);
 }
 
+// SIFT's contrast test: response (|DoG| at the extremum) times the 3 layers per octave against
+// the threshold, 0.04 first and a third of it when that finds too few.
+TEST_CASE("label features: the low contrast threshold only when the high one finds too few",
+          "[pipeline]") {
+  const auto scene =
+      testing::render_scene(testing::RigGeometry::close(), testing::SceneOptions{}, 7001);
+  LabelDetector det(DetectionOptions{});
+  const LabelDetections d = det.detect(scene.left);
+  REQUIRE_FALSE(d.quads.empty());
+  int checked = 0, with_weak = 0;
+  for (const auto& q : d.quads) {
+    MatchingOptions few;
+    few.min_features_per_label = 4;
+    const LabelFeatures strong = extract_label_features(scene.left, q, few);
+    MatchingOptions many;
+    many.min_features_per_label = many.max_features_per_label;
+    const LabelFeatures all = extract_label_features(scene.left, q, many);
+    REQUIRE(strong.descriptors.rows == static_cast<int>(strong.keypoints.size()));
+    REQUIRE(all.descriptors.rows == static_cast<int>(all.keypoints.size()));
+    if (static_cast<int>(strong.keypoints.size()) < few.min_features_per_label) continue;
+    ++checked;
+    for (const auto& k : strong.keypoints) CHECK(k.response * 3 >= 0.04f);
+    int weak = 0;
+    for (const auto& k : all.keypoints) weak += k.response * 3 < 0.04f ? 1 : 0;
+    // The low threshold's keypoints come in where the strongest max_features_per_label of the
+    // whole crop (SIFT keeps those before it applies the mask) leave room for them.
+    if (weak > 0) ++with_weak;
+    CHECK(all.keypoints.size() >= strong.keypoints.size());
+    // Each strong keypoint is among all, with the same descriptor.
+    for (size_t i = 0; i < strong.keypoints.size(); ++i) {
+      int same = -1;
+      for (size_t j = 0; j < all.keypoints.size() && same < 0; ++j) {
+        if (cv::norm(all.keypoints[j].pt - strong.keypoints[i].pt) < 1e-4f &&
+            all.keypoints[j].size == strong.keypoints[i].size &&
+            all.keypoints[j].angle == strong.keypoints[i].angle)
+          same = static_cast<int>(j);
+      }
+      REQUIRE(same >= 0);
+      CHECK(cv::norm(strong.descriptors.row(static_cast<int>(i)), all.descriptors.row(same)) ==
+            0.0);
+    }
+  }
+  CHECK(checked >= 5);
+  CHECK(with_weak >= 3);
+}
+
 TEST_CASE("matcher keeps consistent matches and rejects epipolar outliers", "[pipeline]") {
   const StereoCalibration calib = simple_rig();
   MatchingOptions mo;
