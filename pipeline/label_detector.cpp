@@ -310,7 +310,9 @@ bool find_inner_label(const cv::Mat& gray, const LabelQuad& outer, const Detecti
       if (side(q.corners_px[i], q.corners_px[(i + 1) % 4]) < o.min_side_px) return false;
     }
     cv::Mat scratch;
-    const double in_level = paper_level(gray, q.corners_px, nullptr, 0.8, scratch);
+    // Print counted in: the label's paper is its bright end, not most of it.
+    const double in_level =
+        paper_level(gray, q.corners_px, nullptr, with_ink ? 0.95 : 0.8, scratch);
     const double around = paper_level(gray, outer.corners_px, &q.corners_px, 0.8, scratch);
     if (in_level < around + 0.5 * o.min_contrast) return false;
     q.centroid_px = cv::Point2d(0, 0);
@@ -327,7 +329,11 @@ bool find_inner_label(const cv::Mat& gray, const LabelQuad& outer, const Detecti
   // 1-2 px paper margin there, under every threshold above: the paper alone is notched and fails
   // the solidity test (bench seed 1010, label 12). With a cardboard band along the outline (a box,
   // not a label), paper and print together against the cardboard give the label's outline.
-  return over_band >= o.min_contrast && at_level(kInnerLabelLevels[1], true);
+  if (over_band < o.min_contrast) return false;
+  for (const double level : kInnerLabelLevels) {
+    if (at_level(level, true)) return true;
+  }
+  return false;
 }
 
 }  // namespace

@@ -140,8 +140,9 @@ TEST_CASE("detector finds densely printed labels inside their boxes", "[pipeline
 
 // Scene seed 1010, label 6 (paper geometry): a thin printed frame round dense text and a barcode.
 // At 0.35 of the way from the box's level to the paper's the frame breaks and the outline runs
-// into the print; at 0.25 it holds in the left image. (In the right, blurrier camera it still
-// breaks: there the box stays, and the label's pair is the pipeline's to sort out.)
+// into the print; at 0.25 it holds in the left image. In the right, blurrier camera it still
+// breaks; paper and print together hold there, and the label's bright end (not most of it: the
+// print greys it) stands out from its box.
 TEST_CASE("detector finds a framed, densely printed label at the lowest threshold", "[pipeline]") {
   const auto scene =
       testing::render_scene(testing::RigGeometry::paper(), testing::SceneOptions{}, 1010);
@@ -149,6 +150,8 @@ TEST_CASE("detector finds a framed, densely printed label at the lowest threshol
   LabelDetector det(DetectionOptions{});
   // The box's corners are 16 px from the label's.
   CHECK(quad_gap(det.detect(scene.left), truth.pose.corners_left_px) < 4.0);
+  // 4.3 px: a threshold's outline in the blurrier camera; the edge refiner takes it from there.
+  CHECK(quad_gap(det.detect(scene.right), truth.pose.corners_right_px) < 5.0);
 }
 
 // Scene seed 1010, label 12 (paper geometry): 73 x 55 mm, 47 x 27 px, tilted 50 degrees, a
