@@ -138,34 +138,31 @@ TEST_CASE("detector finds densely printed labels inside their boxes", "[pipeline
   CHECK(quad_gap(right, alone.pose.corners_right_px) < 4.0);
 }
 
-// Scene seed 1010, label 6 (paper geometry): a thin printed frame round dense text and a barcode.
-// At 0.35 of the way from the box's level to the paper's the frame breaks and the outline runs
-// into the print; at 0.25 it holds in the left image. In the right, blurrier camera it still
-// breaks; paper and print together hold there, and the label's bright end (not most of it: the
-// print greys it) stands out from its box.
-TEST_CASE("detector finds a framed, densely printed label at the lowest threshold", "[pipeline]") {
+// Scene seed 1010 (paper geometry), two densely printed labels on their boxes.
+TEST_CASE("detector finds scene 1010's densely printed labels inside their boxes", "[pipeline]") {
   const auto scene =
       testing::render_scene(testing::RigGeometry::paper(), testing::SceneOptions{}, 1010);
-  const auto& truth = visible_label(scene, 6);
   LabelDetector det(DetectionOptions{});
-  // The box's corners are 16 px from the label's.
-  CHECK(quad_gap(det.detect(scene.left), truth.pose.corners_left_px) < 4.0);
-  // 4.3 px: a threshold's outline in the blurrier camera; the edge refiner takes it from there.
-  CHECK(quad_gap(det.detect(scene.right), truth.pose.corners_right_px) < 5.0);
-}
+  const LabelDetections left = det.detect(scene.left), right = det.detect(scene.right);
 
-// Scene seed 1010, label 12 (paper geometry): 73 x 55 mm, 47 x 27 px, tilted 50 degrees, a
-// barcode along one long side and a dark block at a corner, each with a paper margin of a pixel or
-// two that the blur greys to within a few levels of the box. Paper alone, at every threshold, is
-// notched there and fails the solidity test; paper and print together against the cardboard give
-// the label's outline. The box's corners are 18 px from the label's.
-TEST_CASE("detector finds a label whose print reaches its outline inside its box", "[pipeline]") {
-  const auto scene =
-      testing::render_scene(testing::RigGeometry::paper(), testing::SceneOptions{}, 1010);
-  const auto& truth = visible_label(scene, 12);
-  LabelDetector det(DetectionOptions{});
-  CHECK(quad_gap(det.detect(scene.left), truth.pose.corners_left_px) < 4.0);
-  CHECK(quad_gap(det.detect(scene.right), truth.pose.corners_right_px) < 4.0);
+  // Label 6: a thin printed frame round dense text and a barcode. At 0.35 of the way from the
+  // box's level to the paper's the frame breaks and the outline runs into the print; at 0.25 it
+  // holds in the left image. In the right, blurrier camera it still breaks; paper and print
+  // together hold there, and the label's bright end (not most of it: the print greys it) stands
+  // out from its box. The box's corners are 16 px from the label's.
+  const auto& framed = visible_label(scene, 6);
+  CHECK(quad_gap(left, framed.pose.corners_left_px) < 4.0);
+  // 4.3 px: a threshold's outline in the blurrier camera; the edge refiner takes it from there.
+  CHECK(quad_gap(right, framed.pose.corners_right_px) < 5.0);
+
+  // Label 12: 73 x 55 mm, 47 x 27 px, tilted 50 degrees, a barcode along one long side and a dark
+  // block at a corner, each with a paper margin of a pixel or two that the blur greys to within a
+  // few levels of the box. Paper alone, at every threshold, is notched there and fails the
+  // solidity test; paper and print together against the cardboard give the label's outline. The
+  // box's corners are 18 px from the label's.
+  const auto& barcode = visible_label(scene, 12);
+  CHECK(quad_gap(left, barcode.pose.corners_left_px) < 4.0);
+  CHECK(quad_gap(right, barcode.pose.corners_right_px) < 4.0);
 }
 
 TEST_CASE("detector drops a label touching the image border", "[pipeline]") {
