@@ -277,6 +277,13 @@ bool find_inner_label(const cv::Mat& gray, const LabelQuad& outer, const Detecti
   if (paper - box_level < 0.5 * o.min_contrast) return false;
   const cv::Mat k =
       cv::getStructuringElement(cv::MORPH_RECT, cv::Size(2 * close_px + 1, 2 * close_px + 1));
+  // Inside a box (a cardboard band along the outline), a paper pentagon with one short side is a
+  // label with a cut corner: the chamfer may be as long as the rest of the side it cuts. The
+  // renderer's chamfers take 15-30 % of the short side, along both sides; tilted, the rest of the
+  // short side foreshortens more than the chamfer (seed 7002 at the close geometry, label 4: 33 px
+  // against 37 px). Inside a label, such a pentagon is print (seed 6019, label 6).
+  DetectionOptions inner_options = o;
+  if (over_band >= o.min_contrast) inner_options.cut_corner_max_fraction = 1.0;
   // `with_ink`: print counts as label too (what is darker than the box by as much as the paper
   // threshold is above it).
   auto at_level = [&](double level, bool with_ink) {
@@ -302,7 +309,7 @@ bool find_inner_label(const cv::Mat& gray, const LabelQuad& outer, const Detecti
     cv::approxPolyDP(hull, poly, std::max(1.0, o.rdp_epsilon * cv::arcLength(hull, true)), true);
     if (poly.size() < 4 || poly.size() > 5 || !cv::isContourConvex(poly)) return false;
     LabelQuad q;
-    if (!quad_from_polygon(poly, o, q)) return false;
+    if (!quad_from_polygon(poly, inner_options, q)) return false;
     normalise_order(q);
     q.area_px = polygon_area(q.corners_px);
     if (q.area_px > 0.8 * outer.area_px) return false;

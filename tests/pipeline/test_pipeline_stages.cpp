@@ -165,6 +165,29 @@ TEST_CASE("detector finds scene 1010's densely printed labels inside their boxes
   CHECK(quad_gap(right, barcode.pose.corners_right_px) < 4.0);
 }
 
+// Scene seed 7002 (close geometry), label 4: 129 x 73 mm with a cut corner, on its box. The paper
+// inside the box comes out as a pentagon whose chamfer is 33 px against 37 px for the rest of the
+// short side it cuts (tilted, that side foreshortens more than the chamfer): over the 0.75 a
+// quad's chamfer may have, and the box (its corners 40 px from the label's) went on as the label.
+TEST_CASE("detector finds a cut-corner label with a long chamfer inside its box", "[pipeline]") {
+  const auto scene =
+      testing::render_scene(testing::RigGeometry::close(), testing::SceneOptions{}, 7002);
+  const auto& truth = visible_label(scene, 4);
+  REQUIRE(truth.pose.cut_corner);
+  LabelDetector det(DetectionOptions{});
+  const LabelDetections left = det.detect(scene.left);
+  CHECK(quad_gap(left, truth.pose.corners_left_px) < 4.0);
+  bool cut = false;
+  for (const auto& q : left.quads) {
+    double worst = 0;
+    for (const auto& c : truth.pose.corners_left_px)
+      worst = std::max(worst, nearest(q.corners_px, cv::Point2f(static_cast<float>(c.x),
+                                                                static_cast<float>(c.y))));
+    if (worst < 4.0) cut = q.cut_corner;
+  }
+  CHECK(cut);
+}
+
 TEST_CASE("detector drops a label touching the image border", "[pipeline]") {
   const auto label = rotated_rect({40, 240}, 140, 90, 10);  // left part outside the image
   const cv::Mat img = draw_scene(label, nullptr, 2);
