@@ -101,8 +101,11 @@ LabelFeatures extract_label_features(const cv::Mat& gray, const LabelQuad& quad,
   // min_features_per_label, in one pass: a keypoint passes OpenCV's contrast test when its
   // response (|DoG| at the extremum) times the layers per octave reaches the threshold, and the
   // strongest max_features_per_label of the low threshold's keypoints hold every one of the
-  // strongest at the high threshold. The pyramid is built once (most label crops at the paper
-  // geometry took the second pass, a whole second SIFT).
+  // strongest at the high threshold. (OpenCV also pre-filters extrema on their raw DoG value at
+  // half the threshold; an extremum under that at the high threshold and over it after the
+  // sub-pixel fit would differ. On 240 bench crops the two ways gave identical keypoints and
+  // descriptors.) The pyramid is built once (most label crops at the paper geometry took the
+  // second pass, a whole second SIFT).
   constexpr int kOctaveLayers = 3;
   auto sift = cv::SIFT::create(options.max_features_per_label, kOctaveLayers, kSiftContrast / 3);
   sift->detectAndCompute(crop, small_mask, f.keypoints, f.descriptors);
