@@ -118,13 +118,30 @@ Result<Distortion> read_distortion(const cv::Mat& dist, const char* key) {
 
 // Image, gradients and offset of one pyramid level of a region of interest.
 struct Level {
-  cv::Mat img, gx, gy;  // CV_32F
-  double scale = 1;     // full-resolution pixels per level pixel
-  cv::Point origin;     // full-resolution pixel of level pixel (0, 0)
+  cv::Mat img;       // CV_32F
+  cv::Mat img_grad;  // CV_32FC3 (with_gradients): img, d/dx, d/dy side by side per pixel
+  double scale = 1;  // full-resolution pixels per level pixel
+  cv::Point origin;  // full-resolution pixel of level pixel (0, 0)
 };
 
-std::vector<Level> build_pyramid(const cv::Mat& gray, const cv::Rect& roi, double sigma,
-                                 int levels) {
+// Bilinear samples of the three channels of a CV_32FC3 image at (x, y), as sample_bilinear
+// takes each (the same arithmetic, channel by channel); false outside the area where all four
+// neighbours exist. One address and one set of weights for the three: accumulate's inner loop.
+bool sample_bilinear3(const cv::Mat& img, double x, double y, double& v0, double& v1, double& v2) {
+  if (!(x >= 0 && y >= 0 && x < img.cols - 1 && y < img.rows - 1)) return false;
+  const int x0 = static_cast<int>(x), y0 = static_cast<int>(y);
+  const double fx = x - x0, fy = y - y0;
+  const float* r0 = img.ptr<float>(y0) + 3 * x0;
+  const float* r1 = img.ptr<float>(y0 + 1) + 3 * x0;
+  v0 = (1 - fy) * ((1 - fx) * r0[0] + fx * r0[3]) + fy * ((1 - fx) * r1[0] + fx * r1[3]);
+  v1 = (1 - fy) * ((1 - fx) * r0[1] + fx * r0[4]) + fy * ((1 - fx) * r1[1] + fx * r1[4]);
+  v2 = (1 - fy) * ((1 - fx) * r0[2] + fx * r0[5]) + fy * ((1 - fx) * r1[2] + fx * r1[5]);
+  return true;
+}
+
+// `with_gradients`: also img_grad (the right image's levels, which accumulate samples).
+std::vector<Level> build_pyramid(const cv::Mat& gray, const cv::Rect& roi, double sigma, int levels,
+                                 bool with_gradients) {
   std::vector<Level> out(levels);
   cv::Mat f;
   gray(roi).convertTo(f, CV_32F);
@@ -134,8 +151,12 @@ std::vector<Level> build_pyramid(const cv::Mat& gray, const cv::Rect& roi, doubl
     out[l].img = f;
     out[l].scale = std::ldexp(1.0, l);
     out[l].origin = roi.tl();
-    cv::Sobel(out[l].img, out[l].gx, CV_32F, 1, 0, 1, 0.5, 0, cv::BORDER_REPLICATE);
-    cv::Sobel(out[l].img, out[l].gy, CV_32F, 0, 1, 1, 0.5, 0, cv::BORDER_REPLICATE);
+    if (!with_gradients) continue;
+    cv::Mat planes[3];
+    planes[0] = out[l].img;
+    cv::Sobel(out[l].img, planes[1], CV_32F, 1, 0, 1, 0.5, 0, cv::BORDER_REPLICATE);
+    cv::Sobel(out[l].img, planes[2], CV_32F, 0, 1, 1, 0.5, 0, cv::BORDER_REPLICATE);
+    cv::merge(planes, 3, out[l].img_grad);
   }
   return out;
 }
@@ -199,7 +220,7 @@ Accumulation accumulate(const Problem& pb, const std::vector<Sample>& samples, c
     const double lu = (u - pb.right_origin.x) * inv_scale,
                  lv_ = (v - pb.right_origin.y) * inv_scale;
     double ir = 0, gxr = 0, gyr = 0;
-    if (!sample_bilinear<float>(lv.img, lu, lv_, ir)) continue;
+    if (!sample_bilinear3(lv.img_grad, lu, lv_, ir, gxr, gyr)) continue;
     if (pb.saturated) {
       // Inside the mask: level 0 samples lie within the region (sample_bilinear above).
       const int iu = static_cast<int>(std::lround(u)) - pb.right_origin.x,
@@ -210,8 +231,6 @@ Accumulation accumulate(const Problem& pb, const std::vector<Sample>& samples, c
     } else if (ir >= pb.saturation_grey) {
       continue;
     }
-    sample_bilinear<float>(lv.gx, lu, lv_, gxr);
-    sample_bilinear<float>(lv.gy, lu, lv_, gyr);
     // d(xr, yr)/dw, then through the distortion and the camera matrix to level pixels.
     const double dxr = (pb.T[0] * n2 - n0 * pb.T[2]) / (n2 * n2);
     const double dyr = (pb.T[1] * n2 - n1 * pb.T[2]) / (n2 * n2);
@@ -339,9 +358,9 @@ PlaneRefinement refine_plane_photometric(const cv::Mat& left_gray, const cv::Mat
   const double sigma_left = std::hypot(options.presmooth_sigma, extra_left);
   const double sigma_right = std::hypot(options.presmooth_sigma, extra_right);
   const std::vector<Level> left_pyr =
-      build_pyramid(left_gray, left_roi, sigma_left, options.levels);
+      build_pyramid(left_gray, left_roi, sigma_left, options.levels, false);
   const std::vector<Level> right_pyr =
-      build_pyramid(right_gray, right_roi, sigma_right, options.levels);
+      build_pyramid(right_gray, right_roi, sigma_right, options.levels, true);
   cv::Mat saturated;
   // Over the right region only: the whole image used to be compared, once per label.
   cv::compare(right_gray(right_roi), options.saturation_grey, saturated, cv::CMP_GE);
