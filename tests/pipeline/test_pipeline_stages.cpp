@@ -115,13 +115,24 @@ const testing::TruthLabel& visible_label(const testing::Scene& scene, size_t ind
   return scene.labels[index];
 }
 
+// A bench scene (`seed` as bench_pipeline's seed * 1000 + scene) and the default detector's
+// quads in both of its images.
+struct DetectedScene {
+  testing::Scene scene;
+  LabelDetections left, right;
+};
+DetectedScene detect_bench_scene(const testing::RigGeometry& rig, std::uint64_t seed) {
+  DetectedScene d{testing::render_scene(rig, testing::SceneOptions{}, seed), {}, {}};
+  LabelDetector det(DetectionOptions{});
+  d.left = det.detect(d.scene.left);
+  d.right = det.detect(d.scene.right);
+  return d;
+}
+
 // Rendered cases from the benchmark (paper geometry, scene seed 1004), on their boxes; each is
 // found at detection resolution, its corners within 4 px (its box's are 10+ px away).
 TEST_CASE("detector finds densely printed labels inside their boxes", "[pipeline]") {
-  const auto scene =
-      testing::render_scene(testing::RigGeometry::paper(), testing::SceneOptions{}, 1004);
-  LabelDetector det(DetectionOptions{});
-  const LabelDetections left = det.detect(scene.left), right = det.detect(scene.right);
+  const auto [scene, left, right] = detect_bench_scene(testing::RigGeometry::paper(), 1004);
 
   // Label 4 in the right image: a printed frame close to its outline and dense print. MSER gives
   // the box and pieces of the paper; halfway between the box's level and the paper's bright end
@@ -140,10 +151,7 @@ TEST_CASE("detector finds densely printed labels inside their boxes", "[pipeline
 
 // Scene seed 1010 (paper geometry), two densely printed labels on their boxes.
 TEST_CASE("detector finds scene 1010's densely printed labels inside their boxes", "[pipeline]") {
-  const auto scene =
-      testing::render_scene(testing::RigGeometry::paper(), testing::SceneOptions{}, 1010);
-  LabelDetector det(DetectionOptions{});
-  const LabelDetections left = det.detect(scene.left), right = det.detect(scene.right);
+  const auto [scene, left, right] = detect_bench_scene(testing::RigGeometry::paper(), 1010);
 
   // Label 6: a thin printed frame round dense text and a barcode. At 0.35 of the way from the
   // box's level to the paper's the frame breaks and the outline runs into the print; at 0.25 it
@@ -170,12 +178,9 @@ TEST_CASE("detector finds scene 1010's densely printed labels inside their boxes
 // short side it cuts (tilted, that side foreshortens more than the chamfer): over the 0.75 a
 // quad's chamfer may have, and the box (its corners 40 px from the label's) went on as the label.
 TEST_CASE("detector finds a cut-corner label with a long chamfer inside its box", "[pipeline]") {
-  const auto scene =
-      testing::render_scene(testing::RigGeometry::close(), testing::SceneOptions{}, 7002);
+  const auto [scene, left, right] = detect_bench_scene(testing::RigGeometry::close(), 7002);
   const auto& truth = visible_label(scene, 4);
   REQUIRE(truth.pose.cut_corner);
-  LabelDetector det(DetectionOptions{});
-  const LabelDetections left = det.detect(scene.left);
   CHECK(quad_gap(left, truth.pose.corners_left_px) < 4.0);
   bool cut = false;
   for (const auto& q : left.quads) {
