@@ -93,19 +93,34 @@ TEST_CASE("detector finds a printed label on its box to sub-pixel accuracy", "[p
   CHECK_FALSE(q.cut_corner);
 }
 
-// The largest distance from a truth corner to the nearest corner of the detected quad that fits
-// the truth best.
-double quad_gap(const LabelDetections& d, const std::array<cv::Point2d, 4>& truth) {
-  double best = 1e300;
+// The largest distance from a truth corner to the nearest corner of `q`.
+double corner_gap(const LabelQuad& q, const std::array<cv::Point2d, 4>& truth) {
+  double worst = 0;
+  for (const auto& c : truth) {
+    worst = std::max(worst, nearest(q.corners_px,
+                                    cv::Point2f(static_cast<float>(c.x), static_cast<float>(c.y))));
+  }
+  return worst;
+}
+
+// The detected quad that fits the truth best (smallest corner_gap), nullptr when there is none.
+const LabelQuad* best_quad(const LabelDetections& d, const std::array<cv::Point2d, 4>& truth) {
+  const LabelQuad* best = nullptr;
+  double best_gap = 1e300;
   for (const auto& q : d.quads) {
-    double worst = 0;
-    for (const auto& c : truth) {
-      worst = std::max(worst, nearest(q.corners_px, cv::Point2f(static_cast<float>(c.x),
-                                                                static_cast<float>(c.y))));
+    const double gap = corner_gap(q, truth);
+    if (gap < best_gap) {
+      best_gap = gap;
+      best = &q;
     }
-    best = std::min(best, worst);
   }
   return best;
+}
+
+// corner_gap of the detected quad that fits the truth best.
+double quad_gap(const LabelDetections& d, const std::array<cv::Point2d, 4>& truth) {
+  const LabelQuad* q = best_quad(d, truth);
+  return q != nullptr ? corner_gap(*q, truth) : 1e300;
 }
 
 // Truth label `index` of a rendered scene; the detector tests below need it fully visible.
@@ -181,16 +196,10 @@ TEST_CASE("detector finds a cut-corner label with a long chamfer inside its box"
   const auto [scene, left, right] = detect_bench_scene(testing::RigGeometry::close(), 7002);
   const auto& truth = visible_label(scene, 4);
   REQUIRE(truth.pose.cut_corner);
-  CHECK(quad_gap(left, truth.pose.corners_left_px) < 4.0);
-  bool cut = false;
-  for (const auto& q : left.quads) {
-    double worst = 0;
-    for (const auto& c : truth.pose.corners_left_px)
-      worst = std::max(worst, nearest(q.corners_px, cv::Point2f(static_cast<float>(c.x),
-                                                                static_cast<float>(c.y))));
-    if (worst < 4.0) cut = q.cut_corner;
-  }
-  CHECK(cut);
+  const LabelQuad* found = best_quad(left, truth.pose.corners_left_px);
+  REQUIRE(found != nullptr);
+  CHECK(corner_gap(*found, truth.pose.corners_left_px) < 4.0);
+  CHECK(found->cut_corner);
 }
 
 TEST_CASE("detector drops a label touching the image border", "[pipeline]") {
