@@ -51,10 +51,12 @@ struct TempDir {
   [[nodiscard]] std::string operator/(const std::string& f) const { return (path / f).string(); }
 };
 
-// `env`: variable assignments for the shell to put before the command ("LD_DEBUG=files ").
-Run run(const TempDir& dir, const std::string& args, const std::string& env = "") {
+// `env`: variable assignments for the shell to put before the command ("LD_DEBUG=files ");
+// `binary`: the program to run.
+Run run(const TempDir& dir, const std::string& args, const std::string& env = "",
+        const std::string& binary = kBinary) {
   const auto out = dir / "stdout.txt", err = dir / "stderr.txt";
-  const std::string cmd = env + kBinary + " " + args + " >" + out + " 2>" + err;
+  const std::string cmd = env + binary + " " + args + " >" + out + " 2>" + err;
   const int status = std::system(cmd.c_str());
   Run r;
   r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
@@ -281,23 +283,21 @@ TEST_CASE("detect without the codec module beside it: PNG still works, JPEG name
   fs::copy_file(kBinary, copy);
   const std::string sample = LABELPOSE_SOURCE_DIR "/data/sample";
   const std::string calib = " --calib " + sample + "/calib.yaml";
-  const auto run_copy = [&](const std::string& args) {
-    const std::string cmd =
-        copy + " " + args + " >" + (dir / "stdout.txt") + " 2>" + (dir / "stderr.txt");
-    const int status = std::system(cmd.c_str());
-    return std::pair{WIFEXITED(status) ? WEXITSTATUS(status) : -1, slurp(dir / "stderr.txt")};
-  };
-  auto [code, err] = run_copy("detect" + calib + " --left " + sample + "/scene_000/left.png" +
-                              " --right " + sample + "/scene_000/right.png");
-  CHECK(code == 0);
-  CHECK(err.empty());
-  std::tie(code, err) = run_copy("detect" + calib + " --left " + kData + "/left01.jpg" +
-                                 " --right " + sample + "/scene_000/right.png");
-  CHECK(code == 2);
-  CHECK(lines(err) == 1);
-  CHECK(err.find(kData + "/left01.jpg") != std::string::npos);
-  CHECK(err.find("the image codec module cannot be loaded") != std::string::npos);
-  CHECK(err.find((dir.path / "lib/labelpose/liblabelpose_opencv_codecs.so").string()) !=
+  Run r = run(dir,
+              "detect" + calib + " --left " + sample + "/scene_000/left.png" + " --right " +
+                  sample + "/scene_000/right.png",
+              "", copy);
+  CHECK(r.exit_code == 0);
+  CHECK(r.err.empty());
+  r = run(dir,
+          "detect" + calib + " --left " + kData + "/left01.jpg" + " --right " + sample +
+              "/scene_000/right.png",
+          "", copy);
+  CHECK(r.exit_code == 2);
+  CHECK(lines(r.err) == 1);
+  CHECK(r.err.find(kData + "/left01.jpg") != std::string::npos);
+  CHECK(r.err.find("the image codec module cannot be loaded") != std::string::npos);
+  CHECK(r.err.find((dir.path / "lib/labelpose/liblabelpose_opencv_codecs.so").string()) !=
         std::string::npos);
 }
 
