@@ -4,6 +4,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <string>
 
+#include "drivers/image_file.hpp"
 #include "pipeline/calib_check.hpp"
 #include "pipeline/stereo_calibration.hpp"
 #include "tools/commands.hpp"
@@ -89,11 +90,12 @@ int check_calib_command(const Args& args) {
 
   auto calib = load_stereo_calibration(calib_path);
   if (!calib) return fail(calib.error());
-  std::string why;
-  const cv::Mat left = read_gray_image(left_path, why);
-  if (left.empty()) return fail(left_path + ": cannot read image: " + why);
-  const cv::Mat right = read_gray_image(right_path, why);
-  if (right.empty()) return fail(right_path + ": cannot read image: " + why);
+  const drivers::ImageFilePair images =
+      drivers::read_image_file_pair(left_path, right_path, cv::IMREAD_GRAYSCALE);
+  if (images.left.empty()) return fail(left_path + ": cannot read image: " + images.left_why);
+  if (images.right.empty()) return fail(right_path + ": cannot read image: " + images.right_why);
+  const cv::Mat& left = images.left;
+  const cv::Mat& right = images.right;
   if (left.size() != right.size()) {
     return fail(right_path + ": image size differs from " + left_path);
   }
