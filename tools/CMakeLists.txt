@@ -3,6 +3,10 @@
 labelpose_module(tools PUBLIC_DEPS labelpose_pipeline labelpose_drivers labelpose_protocol
                  labelpose_config spdlog::spdlog PkgConfig::MODBUS)
 add_executable(labelpose ${CMAKE_CURRENT_SOURCE_DIR}/labelpose_main.cpp)
+# Large blocks in huge pages (see the file); sanitizer runtimes have their own operator new.
+if(LABELPOSE_SANITIZE STREQUAL "")
+  target_sources(labelpose PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/huge_pages_main.cpp)
+endif()
 target_link_libraries(labelpose PRIVATE labelpose_tools)
 labelpose_set_options(labelpose)
 install(TARGETS labelpose RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

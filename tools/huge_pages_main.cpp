@@ -1,0 +1,53 @@
+// SPDX-License-Identifier: Apache-2.0
+// The `labelpose` program's global operator new: malloc, as libstdc++'s own, and large blocks
+// asked to be backed by transparent huge pages.
+//
+// Why: `labelpose detect` runs the pipeline once, so every page it uses is touched for the first
+// time, and a first touch is a page fault (about 6 us each on the 2-core machines of
+// docs/performance.md, 12 000 of them in one run). Most are OpenCV's MSER: for each image it
+// holds per-pixel state in std::vectors (about 18 MB at a 640x480 detection image), allocated
+// and value-initialised inside OpenCV, where no option of ours reaches. Debian's kernels offer
+// huge pages to the mappings that ask for them (transparent_hugepage=madvise): a 2 MB page is
+// one fault where 4 KB pages are 512. glibc's own switch for this (the glibc.malloc.hugetlb
+// tunable) is read from the environment before main() and so cannot be set by the program.
+//
+// Blocks of 4 MB or more, and only their 2 MB-aligned inside: the rest may share its pages with
+// other blocks. glibc serves blocks this large from their own mapping, untouched until used; where
+// it serves one from memory already in use, the advice changes nothing but may later let the kernel
+// merge pages. Where the kernel offers no huge pages, madvise fails and is ignored: the memory
+// is the same, only the faults differ.
+//
+// Not in sanitizer builds (tools/CMakeLists.txt): their runtimes bring their own operator new.
+// The file name ends in _main so that labelpose_module() leaves it out of the tools library:
+// it belongs to the program, not to whatever links the library.
+
+#include <sys/mman.h>
+
+#include <cstdint>
+#include <cstdlib>
+#include <new>
+
+namespace {
+
+constexpr std::size_t kHugePage = std::size_t{2} << 20;
+
+void* allocate(std::size_t n) {
+  void* p = std::malloc(n == 0 ? 1 : n);
+  if (p == nullptr) throw std::bad_alloc();
+  if (n >= 2 * kHugePage) {
+    const auto begin = reinterpret_cast<std::uintptr_t>(p);
+    const std::uintptr_t first = (begin + kHugePage - 1) & ~(kHugePage - 1);
+    const std::uintptr_t last = (begin + n) & ~(kHugePage - 1);
+    if (last > first) madvise(reinterpret_cast<void*>(first), last - first, MADV_HUGEPAGE);
+  }
+  return p;
+}
+
+}  // namespace
+
+void* operator new(std::size_t n) { return allocate(n); }
+void* operator new[](std::size_t n) { return allocate(n); }
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete[](void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
