@@ -366,13 +366,16 @@ bool quad_inside(const std::array<cv::Point2d, 4>& corners_px, cv::Size size, do
   return true;
 }
 
-LabelDetector::LabelDetector(const DetectionOptions& options) : options_(options) {
+LabelDetector::LabelDetector(const DetectionOptions& options, MserRegions regions)
+    : options_(options) {
   close_kernel_ = cv::getStructuringElement(cv::MORPH_RECT,
                                             cv::Size(2 * kCloseRadius + 1, 2 * kCloseRadius + 1));
   const double s2 = options.detect_scale * options.detect_scale;
   mser_ = cv::MSER::create(options.mser_delta,
                            std::max(8, static_cast<int>(options.mser_min_area * s2)),
                            std::max(16, static_cast<int>(options.mser_max_area * s2)));
+  // OpenCV's second pass is the bright regions' (grey levels inverted); pass2Only skips the first.
+  mser_->setPass2Only(regions == MserRegions::bright);
 }
 
 LabelDetections LabelDetector::detect(const cv::Mat& gray) {

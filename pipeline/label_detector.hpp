@@ -36,10 +36,17 @@ struct LabelDetections {
   double time_ms = 0;
 };
 
+/// Which of MSER's two passes run. A label is bright paper on darker cardboard: a quad must be
+/// brighter than its ring (min_contrast), so regions darker than their surroundings (MSER's first
+/// pass, regions of dark pixels growing as the threshold rises) only cost time: 40 % of the
+/// detector's. `both` is OpenCV's default, kept for the paper-faithful method.
+enum class MserRegions { bright, both };
+
 /// Owns the MSER instance and scratch buffers; one per thread.
 class LabelDetector {
  public:
-  explicit LabelDetector(const DetectionOptions& options);
+  explicit LabelDetector(const DetectionOptions& options,
+                         MserRegions regions = MserRegions::bright);
   /// gray: CV_8UC1. Corners are pixel-accurate here (refinement is a separate step).
   LabelDetections detect(const cv::Mat& gray);
 

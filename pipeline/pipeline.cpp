@@ -257,7 +257,14 @@ struct Pipeline::Impl {
   std::unique_ptr<PixelRays> left_rays;
 
   Impl(const StereoCalibration& c, const PipelineOptions& o)
-      : calib(c), options(o), left_detector(o.detection), right_detector(o.detection) {}
+      : calib(c),
+        options(o),
+        left_detector(o.detection, mser_regions(o.method)),
+        right_detector(o.detection, mser_regions(o.method)) {}
+
+  static MserRegions mser_regions(PipelineMethod m) {
+    return m == PipelineMethod::paper ? MserRegions::both : MserRegions::bright;
+  }
 
   PipelineResult run(const cv::Mat& left_in, const cv::Mat& right_in);
   std::vector<RefinedQuad> refine(const cv::Mat& gray, const LabelDetections& det, bool left);

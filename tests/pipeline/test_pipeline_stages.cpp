@@ -202,6 +202,27 @@ TEST_CASE("detector finds a cut-corner label with a long chamfer inside its box"
   CHECK(found->cut_corner);
 }
 
+// A quad must be brighter than its ring, so MSER's dark regions give no label: skipping that
+// pass leaves the quads as they were (to a thousandth of a pixel: which of a label's nested
+// regions is processed can change) and only drops regions (a scene of each geometry).
+TEST_CASE("detector: the bright regions alone give the quads both passes give", "[pipeline]") {
+  const std::pair<testing::RigGeometry, std::uint64_t> cases[] = {
+      {testing::RigGeometry::paper(), 1003}, {testing::RigGeometry::close(), 7003}};
+  for (const auto& [rig, seed] : cases) {
+    const auto scene = testing::render_scene(rig, testing::SceneOptions{}, seed);
+    LabelDetector bright(DetectionOptions{}, MserRegions::bright);
+    LabelDetector both(DetectionOptions{}, MserRegions::both);
+    for (const cv::Mat* img : {&scene.left, &scene.right}) {
+      const LabelDetections b = bright.detect(*img);
+      const LabelDetections a = both.detect(*img);
+      CHECK(b.regions < a.regions);
+      REQUIRE(b.quads.size() == a.quads.size());
+      REQUIRE_FALSE(b.quads.empty());
+      for (const auto& q : a.quads) CHECK(quad_gap(b, q.corners_px) < 1e-3);
+    }
+  }
+}
+
 TEST_CASE("detector drops a label touching the image border", "[pipeline]") {
   const auto label = rotated_rect({40, 240}, 140, 90, 10);  // left part outside the image
   const cv::Mat img = draw_scene(label, nullptr, 2);
