@@ -21,6 +21,9 @@ namespace {
 // 1010, label 6), and the checks on the quad found (size, solidity, paper brighter than what is
 // around it) keep the box's cardboard out.
 constexpr std::array<double, 3> kInnerLabelLevels{0.5, 0.35, 0.25};
+// A region that gives no quad is looked inside for a label when it has at least this many times
+// the smallest label's area.
+constexpr double kMinHostAreaFactor = 2.0;
 // Half size of the closing that merges a label's paper pieces (detection-resolution px).
 constexpr int kCloseRadius = 2;
 
@@ -159,33 +162,65 @@ size_t largest_contour(const std::vector<std::vector<cv::Point>>& contours, doub
   return best;
 }
 
-// Grey level below which `q` of the pixels inside `outer` but outside `inner` (when given) lie.
+// The pixels a grey level is taken over, and where find_inner_label() looks: a quad, or a region
+// whose outline is no quad (see LabelDetector::detect), at full resolution.
+struct Host {
+  cv::Rect box;    // bounding box, inside the image
+  cv::Mat mask;    // box-sized, 255 inside
+  double area_px;  // the outline's area
+};
+
+Host quad_host(const std::array<cv::Point2d, 4>& corners, double area_px, cv::Size size) {
+  Host h;
+  std::array<cv::Point, 4> pts{};
+  for (int i = 0; i < 4; ++i) pts[i] = cv::Point(cvRound(corners[i].x), cvRound(corners[i].y));
+  h.box = cv::boundingRect(std::vector<cv::Point>(pts.begin(), pts.end())) &
+          cv::Rect(0, 0, size.width, size.height);
+  h.mask = cv::Mat::zeros(h.box.size(), CV_8UC1);
+  for (auto& p : pts) p -= h.box.tl();
+  if (!h.mask.empty()) cv::fillConvexPoly(h.mask, pts.data(), 4, cv::Scalar(255));
+  h.area_px = area_px;
+  return h;
+}
+
+// A region's outline at detection resolution (`s`), filled at full resolution.
+Host region_host(const std::vector<cv::Point>& outline, double s, cv::Size size) {
+  Host h;
+  std::vector<cv::Point> pts;
+  pts.reserve(outline.size());
+  for (const auto& p : outline) {
+    pts.emplace_back(cvRound((p.x + 0.5) / s - 0.5), cvRound((p.y + 0.5) / s - 0.5));
+  }
+  h.area_px = cv::contourArea(pts);
+  h.box = cv::boundingRect(pts) & cv::Rect(0, 0, size.width, size.height);
+  h.mask = cv::Mat::zeros(h.box.size(), CV_8UC1);
+  for (auto& p : pts) p -= h.box.tl();
+  if (!h.mask.empty())
+    cv::fillPoly(h.mask, std::vector<std::vector<cv::Point>>{pts}, cv::Scalar(255));
+  return h;
+}
+
+// Grey level below which `q` of the pixels of `host` but outside `inner` (when given) lie.
 // Printing darkens a label's mean but not its paper level, so nesting decisions use this.
-double paper_level(const cv::Mat& img, const std::array<cv::Point2d, 4>& outer,
-                   const std::array<cv::Point2d, 4>* inner, double q, cv::Mat& scratch) {
-  std::array<cv::Point, 4> o{}, in{};
-  for (int i = 0; i < 4; ++i) o[i] = cv::Point(cvRound(outer[i].x), cvRound(outer[i].y));
-  cv::Rect box = cv::boundingRect(std::vector<cv::Point>(o.begin(), o.end()));
-  box &= cv::Rect(0, 0, img.cols, img.rows);
-  if (box.area() <= 0) return 0;
-  scratch.create(box.size(), CV_8UC1);
-  scratch.setTo(0);
-  for (int i = 0; i < 4; ++i) o[i] -= box.tl();
-  cv::fillConvexPoly(scratch, o.data(), 4, cv::Scalar(1));
+double host_level(const cv::Mat& img, const Host& host, const std::array<cv::Point2d, 4>* inner,
+                  double q, cv::Mat& scratch) {
+  if (host.box.area() <= 0) return 0;
+  host.mask.copyTo(scratch);
   if (inner != nullptr) {
     cv::Point2d c(0, 0);
     for (const auto& p : *inner) c += 0.25 * p;
+    std::array<cv::Point, 4> in{};
     for (int i = 0; i < 4; ++i) {
       // Grow the inner quad by 2 px so its anti-aliased outline is not counted as annulus.
       const cv::Point2d d = (*inner)[i] - c;
       const cv::Point2d p = (*inner)[i] + d * (2.0 / std::max(1e-9, std::hypot(d.x, d.y)));
-      in[i] = cv::Point(cvRound(p.x), cvRound(p.y)) - box.tl();
+      in[i] = cv::Point(cvRound(p.x), cvRound(p.y)) - host.box.tl();
     }
     cv::fillConvexPoly(scratch, in.data(), 4, cv::Scalar(0));
   }
   std::array<int, 256> hist{};
   int n = 0;
-  const cv::Mat roi = img(box);
+  const cv::Mat roi = img(host.box);
   for (int y = 0; y < roi.rows; ++y) {
     const auto* m = scratch.ptr<std::uint8_t>(y);
     const auto* g = roi.ptr<std::uint8_t>(y);
@@ -206,6 +241,12 @@ double paper_level(const cv::Mat& img, const std::array<cv::Point2d, 4>& outer,
   return 255;
 }
 
+// host_level() over the quad `outer`.
+double paper_level(const cv::Mat& img, const std::array<cv::Point2d, 4>& outer,
+                   const std::array<cv::Point2d, 4>* inner, double q, cv::Mat& scratch) {
+  return host_level(img, quad_host(outer, 0, img.size()), inner, q, scratch);
+}
+
 bool point_in_quad(const std::array<cv::Point2d, 4>& c, const cv::Point2d& p) {
   for (int i = 0; i < 4; ++i) {
     const cv::Point2d e = c[(i + 1) % 4] - c[i];
@@ -221,21 +262,15 @@ bool point_in_quad(const std::array<cv::Point2d, 4>& c, const cv::Point2d& p) {
 // it forms a clearly smaller quad whose paper level stands out from the rest, that is the label.
 // `paper_over_band` (when given) receives the paper level minus the level of the band just inside
 // the outline: near 0 for a label, the label's contrast for a box. Each of kInnerLabelLevels in
-// turn places the threshold until one finds the label.
-bool find_inner_label(const cv::Mat& gray, const LabelQuad& outer, const DetectionOptions& o,
+// turn places the threshold until one finds the label. `host` is a kept quad, or a region whose
+// outline is no quad.
+bool find_inner_label(const cv::Mat& gray, const Host& host, const DetectionOptions& o,
                       int close_px, LabelQuad& inner, double* paper_over_band = nullptr) {
   if (paper_over_band != nullptr) *paper_over_band = 0;
-  std::array<cv::Point, 4> pts{};
-  for (int i = 0; i < 4; ++i) {
-    pts[i] = cv::Point(cvRound(outer.corners_px[i].x), cvRound(outer.corners_px[i].y));
-  }
-  const cv::Rect box = cv::boundingRect(std::vector<cv::Point>(pts.begin(), pts.end())) &
-                       cv::Rect(0, 0, gray.cols, gray.rows);
+  const cv::Rect box = host.box;
   if (box.width < 8 || box.height < 8) return false;
-  cv::Mat mask = cv::Mat::zeros(box.size(), CV_8UC1);
-  for (auto& p : pts) p -= box.tl();
-  cv::fillConvexPoly(mask, pts.data(), 4, cv::Scalar(255));
-  cv::erode(mask, mask, cv::Mat(), cv::Point(-1, -1), 2);
+  cv::Mat mask;
+  cv::erode(host.mask, mask, cv::Mat(), cv::Point(-1, -1), 2);
   const cv::Mat roi = gray(box);
   // The box's own level from a band just inside its outline, the paper's from the bright end of
   // the interior; the threshold between them at `level`. (Otsu on the whole interior splits ink
@@ -301,7 +336,7 @@ bool find_inner_label(const cv::Mat& gray, const LabelQuad& outer, const Detecti
     cv::findContours(bright, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_SIMPLE, box.tl());
     double best_area = 0;
     const size_t best = largest_contour(contours, best_area);
-    if (best_area < o.mser_min_area || best_area > 0.8 * outer.area_px) return false;
+    if (best_area < o.mser_min_area || best_area > 0.8 * host.area_px) return false;
     std::vector<cv::Point> hull, poly;
     cv::convexHull(contours[best], hull);
     const double hull_area = cv::contourArea(hull);
@@ -312,7 +347,7 @@ bool find_inner_label(const cv::Mat& gray, const LabelQuad& outer, const Detecti
     if (!quad_from_polygon(poly, inner_options, q)) return false;
     normalise_order(q);
     q.area_px = polygon_area(q.corners_px);
-    if (q.area_px > 0.8 * outer.area_px) return false;
+    if (q.area_px > 0.8 * host.area_px) return false;
     for (int i = 0; i < 4; ++i) {
       if (side(q.corners_px[i], q.corners_px[(i + 1) % 4]) < o.min_side_px) return false;
     }
@@ -320,7 +355,7 @@ bool find_inner_label(const cv::Mat& gray, const LabelQuad& outer, const Detecti
     // Print counted in: the label's paper is its bright end, not most of it.
     const double in_level =
         paper_level(gray, q.corners_px, nullptr, with_ink ? 0.95 : 0.8, scratch);
-    const double around = paper_level(gray, outer.corners_px, &q.corners_px, 0.8, scratch);
+    const double around = host_level(gray, host, &q.corners_px, 0.8, scratch);
     if (in_level < around + 0.5 * o.min_contrast) return false;
     q.centroid_px = cv::Point2d(0, 0);
     for (const auto& p : q.corners_px) q.centroid_px += 0.25 * p;
@@ -397,6 +432,7 @@ LabelDetections LabelDetector::detect(const cv::Mat& gray) {
   std::vector<cv::Rect> seen;
   std::vector<std::vector<cv::Point>> contours;
   std::vector<cv::Point> poly, hull;
+  std::vector<std::vector<cv::Point>> host_regions;  // outlines at detection resolution
   for (size_t r = 0; r < regions.size(); ++r) {
     const cv::Rect& b = boxes[r];
     if (b.width < min_side || b.height < min_side) continue;
@@ -412,14 +448,12 @@ LabelDetections LabelDetector::detect(const cv::Mat& gray) {
     }
     if (dup) continue;
     seen.push_back(b);
-    if (b.x <= margin || b.y <= margin || b.br().x >= img->cols - margin ||
-        b.br().y >= img->rows - margin) {
-      ++out.rejected_border;
-      continue;
-    }
+    const bool at_border = b.x <= margin || b.y <= margin || b.br().x >= img->cols - margin ||
+                           b.br().y >= img->rows - margin;
     // Padding keeps the closing below from touching the ROI border.
     const int pad = kCloseRadius + 1;
-    const cv::Rect roi(b.x - pad, b.y - pad, b.width + 2 * pad, b.height + 2 * pad);
+    const cv::Rect roi = cv::Rect(b.x - pad, b.y - pad, b.width + 2 * pad, b.height + 2 * pad) &
+                         cv::Rect(0, 0, img->cols, img->rows);
     roi_mask_.create(roi.size(), CV_8UC1);
     roi_mask_.setTo(0);
     for (const auto& p : regions[r]) roi_mask_.at<std::uint8_t>(p.y - roi.y, p.x - roi.x) = 255;
@@ -431,23 +465,36 @@ LabelDetections LabelDetector::detect(const cv::Mat& gray) {
     if (contours.empty()) continue;
     double best_area = 0;
     const size_t best = largest_contour(contours, best_area);
+    // A region that gives no quad may be a box whose label is to be looked for inside it.
+    auto host = [&] {
+      if (best_area >= kMinHostAreaFactor * options_.mser_min_area * s * s)
+        host_regions.push_back(contours[best]);
+    };
+    if (at_border) {
+      host();
+      ++out.rejected_border;
+      continue;
+    }
     // Printing close to the label edge dents the region outline at detection resolution; the
     // convex hull restores the paper's outline. Real notches (occlusion) show as low solidity
     // here and, when subtler, fail the edge fit and the stereo corner check later.
     cv::convexHull(contours[best], hull);
     const double hull_area = cv::contourArea(hull);
     if (hull_area <= 0 || best_area / hull_area < options_.min_solidity) {
+      host();
       ++out.rejected_shape;
       continue;
     }
     const double perimeter = cv::arcLength(hull, true);
     cv::approxPolyDP(hull, poly, std::max(1.0, options_.rdp_epsilon * perimeter), true);
     if (poly.size() < 4 || poly.size() > 5 || !cv::isContourConvex(poly)) {
+      host();
       ++out.rejected_shape;
       continue;
     }
     LabelQuad q;
     if (!quad_from_polygon(poly, options_, q)) {
+      host();
       ++out.rejected_shape;
       continue;
     }
@@ -521,8 +568,10 @@ LabelDetections LabelDetector::detect(const cv::Mat& gray) {
     if (brighter.empty()) continue;
     // i is a box carrying a label.
     keep[i] = 0;
+    const LabelQuad box = to_full(cands[i]);
     LabelQuad paper;
-    if (!find_inner_label(gray, to_full(cands[i]), options_, close_full, paper)) {
+    if (!find_inner_label(gray, quad_host(box.corners_px, box.area_px, gray.size()), options_,
+                          close_full, paper)) {
       continue;
     }
     // Brighter quads inside the paper outline are pieces of it (or the label itself): the paper
@@ -548,7 +597,8 @@ LabelDetections LabelDetector::detect(const cv::Mat& gray) {
     LabelQuad q = to_full(cands[i]);
     LabelQuad inner;
     double paper_over_band = 0;
-    if (find_inner_label(gray, q, options_, close_full, inner, &paper_over_band)) {
+    if (find_inner_label(gray, quad_host(q.corners_px, q.area_px, gray.size()), options_,
+                         close_full, inner, &paper_over_band)) {
       q = inner;
       ++out.merged;
     } else if (q.cut_corner && paper_over_band >= options_.min_contrast) {
@@ -558,6 +608,39 @@ LabelDetections LabelDetector::detect(const cv::Mat& gray) {
       continue;
     }
     out.quads.push_back(q);
+  }
+  // Regions whose outline gives no quad: among them a box merged with a neighbour of its grey, or
+  // cut by the image border. A densely printed label on such a box may have no region of its own
+  // at detection resolution (its paper in pieces), and no box quad to be found inside: it is looked
+  // for inside the region, as inside a box. Largest first; what is found where a quad already is
+  // is not new.
+  std::sort(host_regions.begin(), host_regions.end(),
+            [](const auto& x, const auto& y) { return cv::contourArea(x) > cv::contourArea(y); });
+  for (const auto& region : host_regions) {
+    LabelQuad inner;
+    if (!find_inner_label(gray, region_host(region, s, gray.size()), options_, close_full, inner))
+      continue;
+    if (!quad_inside(inner.corners_px, gray.size(), options_.border_margin_px)) continue;
+    // A cut corner here is as likely a box over the label's corner, the two boxes' tops one
+    // region (bench seeds 1-4: three such false positives, against three real cut corners).
+    if (inner.cut_corner) continue;
+    // Inside a quad already found: not new. Around smaller ones: they are pieces of its paper
+    // (a densely printed label falls apart at detection resolution), which it replaces.
+    bool known = false;
+    std::vector<size_t> pieces;
+    for (size_t k = 0; k < out.quads.size(); ++k) {
+      const LabelQuad& q = out.quads[k];
+      if (point_in_quad(q.corners_px, inner.centroid_px)) known = true;
+      if (point_in_quad(inner.corners_px, q.centroid_px)) {
+        if (q.area_px > 0.8 * inner.area_px) known = true;
+        pieces.push_back(k);
+      }
+    }
+    if (known) continue;
+    for (auto k = pieces.rbegin(); k != pieces.rend(); ++k)
+      out.quads.erase(out.quads.begin() + static_cast<std::ptrdiff_t>(*k));
+    out.quads.push_back(inner);
+    ++out.found_in_regions;
   }
   out.time_ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();

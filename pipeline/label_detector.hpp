@@ -33,6 +33,7 @@ struct LabelDetections {
   int rejected_shape = 0;     ///< not a clean convex quad (occlusion notch, wrong shape)
   int rejected_contrast = 0;  ///< not brighter than their surroundings
   int merged = 0;             ///< duplicates (nested MSER levels) and boxes around labels dropped
+  int found_in_regions = 0;   ///< labels found inside a region that gave no quad (a box)
   double time_ms = 0;
 };
 

@@ -188,6 +188,28 @@ TEST_CASE("detector finds scene 1010's densely printed labels inside their boxes
   CHECK(quad_gap(right, barcode.pose.corners_right_px) < 4.0);
 }
 
+// Densely printed labels whose box gives no quad (paper geometry): the label's paper falls apart
+// at detection resolution, and there is no box quad to look inside, so the label is looked for
+// inside the box's region itself.
+TEST_CASE("detector finds a densely printed label on a box whose region is no quad", "[pipeline]") {
+  // Scene seed 2001, label 4: its box runs off the bottom of the image. MSER gives a blank
+  // corner of the paper as a quad of its own (half the label: 49 px off left, 52 px right); the
+  // label found in the box's region replaces that piece.
+  {
+    const auto [scene, left, right] = detect_bench_scene(testing::RigGeometry::paper(), 2001);
+    const auto& cut_off = visible_label(scene, 4);
+    CHECK(quad_gap(left, cut_off.pose.corners_left_px) < 4.0);
+    CHECK(quad_gap(right, cut_off.pose.corners_right_px) < 4.0);
+  }
+  // Scene seed 3018, label 4: a printed frame and dense text, on a box whose top joins the next
+  // box's (the same cardboard grey) in one region. The nearest quad was 141 px off.
+  {
+    const auto [scene, left, right] = detect_bench_scene(testing::RigGeometry::paper(), 3018);
+    const auto& merged = visible_label(scene, 4);
+    CHECK(quad_gap(left, merged.pose.corners_left_px) < 4.0);
+  }
+}
+
 // Scene seed 7002 (close geometry), label 4: 129 x 73 mm with a cut corner, on its box. The paper
 // inside the box comes out as a pentagon whose chamfer is 33 px against 37 px for the rest of the
 // short side it cuts (tilted, that side foreshortens more than the chamfer): over the 0.75 a
