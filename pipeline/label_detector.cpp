@@ -170,15 +170,23 @@ struct Host {
   double area_px;  // the outline's area
 };
 
-Host quad_host(const std::array<cv::Point2d, 4>& corners, double area_px, cv::Size size) {
-  Host h;
+// Rounds `corners`, fills the quad into `mask` (sized to the quad's bounding box within an image
+// of `size`) and returns that box.
+cv::Rect fill_quad(const std::array<cv::Point2d, 4>& corners, cv::Size size, cv::Mat& mask) {
   std::array<cv::Point, 4> pts{};
   for (int i = 0; i < 4; ++i) pts[i] = cv::Point(cvRound(corners[i].x), cvRound(corners[i].y));
-  h.box = cv::boundingRect(std::vector<cv::Point>(pts.begin(), pts.end())) &
-          cv::Rect(0, 0, size.width, size.height);
-  h.mask = cv::Mat::zeros(h.box.size(), CV_8UC1);
-  for (auto& p : pts) p -= h.box.tl();
-  if (!h.mask.empty()) cv::fillConvexPoly(h.mask, pts.data(), 4, cv::Scalar(255));
+  const cv::Rect box = cv::boundingRect(std::vector<cv::Point>(pts.begin(), pts.end())) &
+                       cv::Rect(0, 0, size.width, size.height);
+  mask.create(box.size(), CV_8UC1);
+  mask.setTo(0);
+  for (auto& p : pts) p -= box.tl();
+  if (!mask.empty()) cv::fillConvexPoly(mask, pts.data(), 4, cv::Scalar(255));
+  return box;
+}
+
+Host quad_host(const std::array<cv::Point2d, 4>& corners, double area_px, cv::Size size) {
+  Host h;
+  h.box = fill_quad(corners, size, h.mask);
   h.area_px = area_px;
   return h;
 }
@@ -200,12 +208,12 @@ Host region_host(const std::vector<cv::Point>& outline, double s, cv::Size size)
   return h;
 }
 
-// Grey level below which `q` of the pixels of `host` but outside `inner` (when given) lie.
-// Printing darkens a label's mean but not its paper level, so nesting decisions use this.
-double host_level(const cv::Mat& img, const Host& host, const std::array<cv::Point2d, 4>* inner,
-                  double q, cv::Mat& scratch) {
-  if (host.box.area() <= 0) return 0;
-  host.mask.copyTo(scratch);
+// Grey level below which `q` of the pixels of img(box) set in `mask` but outside `inner` (when
+// given) lie; `inner` is cleared from `mask`. Printing darkens a label's mean but not its paper
+// level, so nesting decisions use this.
+double masked_level(const cv::Mat& img, const cv::Rect& box, cv::Mat& mask,
+                    const std::array<cv::Point2d, 4>* inner, double q) {
+  if (box.area() <= 0) return 0;
   if (inner != nullptr) {
     cv::Point2d c(0, 0);
     for (const auto& p : *inner) c += 0.25 * p;
@@ -214,15 +222,15 @@ double host_level(const cv::Mat& img, const Host& host, const std::array<cv::Poi
       // Grow the inner quad by 2 px so its anti-aliased outline is not counted as annulus.
       const cv::Point2d d = (*inner)[i] - c;
       const cv::Point2d p = (*inner)[i] + d * (2.0 / std::max(1e-9, std::hypot(d.x, d.y)));
-      in[i] = cv::Point(cvRound(p.x), cvRound(p.y)) - host.box.tl();
+      in[i] = cv::Point(cvRound(p.x), cvRound(p.y)) - box.tl();
     }
-    cv::fillConvexPoly(scratch, in.data(), 4, cv::Scalar(0));
+    cv::fillConvexPoly(mask, in.data(), 4, cv::Scalar(0));
   }
   std::array<int, 256> hist{};
   int n = 0;
-  const cv::Mat roi = img(host.box);
+  const cv::Mat roi = img(box);
   for (int y = 0; y < roi.rows; ++y) {
-    const auto* m = scratch.ptr<std::uint8_t>(y);
+    const auto* m = mask.ptr<std::uint8_t>(y);
     const auto* g = roi.ptr<std::uint8_t>(y);
     for (int x = 0; x < roi.cols; ++x) {
       if (m[x]) {
@@ -241,10 +249,18 @@ double host_level(const cv::Mat& img, const Host& host, const std::array<cv::Poi
   return 255;
 }
 
-// host_level() over the quad `outer`.
+// masked_level() over `host`, with `scratch` as the mask.
+double host_level(const cv::Mat& img, const Host& host, const std::array<cv::Point2d, 4>* inner,
+                  double q, cv::Mat& scratch) {
+  host.mask.copyTo(scratch);
+  return masked_level(img, host.box, scratch, inner, q);
+}
+
+// masked_level() over the quad `outer`, its mask drawn in `scratch`.
 double paper_level(const cv::Mat& img, const std::array<cv::Point2d, 4>& outer,
                    const std::array<cv::Point2d, 4>* inner, double q, cv::Mat& scratch) {
-  return host_level(img, quad_host(outer, 0, img.size()), inner, q, scratch);
+  const cv::Rect box = fill_quad(outer, img.size(), scratch);
+  return masked_level(img, box, scratch, inner, q);
 }
 
 bool point_in_quad(const std::array<cv::Point2d, 4>& c, const cv::Point2d& p) {
@@ -432,7 +448,11 @@ LabelDetections LabelDetector::detect(const cv::Mat& gray) {
   std::vector<cv::Rect> seen;
   std::vector<std::vector<cv::Point>> contours;
   std::vector<cv::Point> poly, hull;
-  std::vector<std::vector<cv::Point>> host_regions;  // outlines at detection resolution
+  struct HostRegion {
+    double area;  // detection resolution
+    std::vector<cv::Point> outline;
+  };
+  std::vector<HostRegion> host_regions;
   for (size_t r = 0; r < regions.size(); ++r) {
     const cv::Rect& b = boxes[r];
     if (b.width < min_side || b.height < min_side) continue;
@@ -468,7 +488,7 @@ LabelDetections LabelDetector::detect(const cv::Mat& gray) {
     // A region that gives no quad may be a box whose label is to be looked for inside it.
     auto host = [&] {
       if (best_area >= kMinHostAreaFactor * options_.mser_min_area * s * s)
-        host_regions.push_back(contours[best]);
+        host_regions.push_back({best_area, contours[best]});
     };
     if (at_border) {
       host();
@@ -615,10 +635,11 @@ LabelDetections LabelDetector::detect(const cv::Mat& gray) {
   // for inside the region, as inside a box. Largest first; what is found where a quad already is
   // is not new.
   std::sort(host_regions.begin(), host_regions.end(),
-            [](const auto& x, const auto& y) { return cv::contourArea(x) > cv::contourArea(y); });
+            [](const HostRegion& x, const HostRegion& y) { return x.area > y.area; });
   for (const auto& region : host_regions) {
     LabelQuad inner;
-    if (!find_inner_label(gray, region_host(region, s, gray.size()), options_, close_full, inner))
+    if (!find_inner_label(gray, region_host(region.outline, s, gray.size()), options_, close_full,
+                          inner))
       continue;
     if (!quad_inside(inner.corners_px, gray.size(), options_.border_margin_px)) continue;
     // A cut corner here is as likely a box over the label's corner, the two boxes' tops one
