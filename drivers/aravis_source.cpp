@@ -130,6 +130,7 @@ struct AravisStereoSource::Impl {
   SourceCounters counters;
   std::string settings_snapshot = "{}";
   std::string lost_reason;
+  std::string last_loss;       // guarded by mutex: the last loss's reason, kept after the reconnect
   bool lost_reported = false;  // guarded by mutex; wakes the supervisor
   bool quit = false;           // guarded by mutex
   std::uint64_t sequence = 0;
@@ -499,6 +500,7 @@ void AravisStereoSource::Impl::supervise() {
             "{\"left\":" + cams[0]->settings_json + ",\"right\":" + cams[1]->settings_json + "}";
         ++counters.reconnects;
         lost_reported = false;
+        last_loss = lost_reason.substr(0, lost_reason.find("; reconnect"));
         lost_reason.clear();
         state = SourceState::kStreaming;
         done = true;
@@ -719,6 +721,11 @@ SourceCounters AravisStereoSource::counters() const {
 std::string AravisStereoSource::settings_json() const {
   std::lock_guard lock(impl_->mutex);
   return impl_->settings_snapshot;
+}
+
+std::string AravisStereoSource::last_loss() const {
+  std::lock_guard lock(impl_->mutex);
+  return impl_->state == SourceState::kLost ? impl_->lost_reason : impl_->last_loss;
 }
 
 std::string AravisStereoSource::read_feature(bool right, const std::string& name,

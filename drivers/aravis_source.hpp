@@ -86,6 +86,7 @@ class AravisStereoSource : public StereoSource {
   [[nodiscard]] SourceState state() const override;
   [[nodiscard]] SourceCounters counters() const override;
   [[nodiscard]] std::string settings_json() const override;
+  [[nodiscard]] std::string last_loss() const override;
 
   /// Reads a GenICam feature of the left (`right == false`) or right camera as text into `value`.
   /// Returns "" or an error message (unknown feature, not connected). Owning thread only.

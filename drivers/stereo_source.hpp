@@ -70,6 +70,10 @@ class StereoSource {
   [[nodiscard]] virtual SourceCounters counters() const = 0;
   /// Camera settings as read back from the devices (JSON object text), for grab metadata.
   [[nodiscard]] virtual std::string settings_json() const = 0;
+  /// Why the source was last lost, in the driver's words ("" if it never was). Kept after a
+  /// source that reconnects by itself is back: its owner may look only after that (a loss and
+  /// a reconnect both within one of its polls), and the loss must still be reported.
+  [[nodiscard]] virtual std::string last_loss() const { return ""; }
 };
 
 }  // namespace labelpose::drivers

@@ -366,6 +366,7 @@ void Daemon::camera_loop(std::unique_ptr<drivers::StereoSource> source) {
   };
 
   std::string source_fingerprint = settings()->cameras_fingerprint;
+  std::uint64_t reconnects_seen = source->counters().reconnects;
   // For the status page: published when something changed (a pointer swap, never a wait).
   const auto first = camera_status_.latest();
   CameraStatus shown = first.value ? *first.value : CameraStatus{};
@@ -390,6 +391,7 @@ void Daemon::camera_loop(std::unique_ptr<drivers::StereoSource> source) {
       source->stop();
       source->close();
       if (auto fresh = drivers::make_source(s->config.cameras)) source = std::move(fresh);
+      reconnects_seen = source->counters().reconnects;
       std::string e = source->open();
       if (e.empty()) e = source->start();
       if (e.empty()) {
@@ -401,8 +403,16 @@ void Daemon::camera_loop(std::unique_ptr<drivers::StereoSource> source) {
         mark_lost("re-opened with the new settings: " + e);
       }
     }
-    if (camera_ok && source->state() == drivers::SourceState::kLost)
-      mark_lost("source reports lost");
+    // A source that reconnects by itself may be lost and back between two looks here (its
+    // reconnect can take less than one 100 ms poll): the loss is reported all the same, and the
+    // camera proved with one pair like after any other loss.
+    const std::uint64_t reconnects = source->counters().reconnects;
+    if (camera_ok && source->state() == drivers::SourceState::kLost) {
+      mark_lost("source reports lost: " + source->last_loss());
+    } else if (camera_ok && reconnects != reconnects_seen) {
+      mark_lost("source was lost and reconnected: " + source->last_loss());
+    }
+    reconnects_seen = reconnects;
     publish_camera_status();
 
     if (!camera_ok && (probe_camera_now_.exchange(false) || Clock::now() >= next_probe)) {

@@ -197,6 +197,7 @@ TEST_CASE("aravis gige: a killed camera is reported lost and reconnected with it
   REQUIRE(source.open().empty());
   REQUIRE(source.start().empty());
   grab_ok(source);
+  CHECK(source.last_loss().empty());
 
   left.kill();
   // The next grabs fail with camera_lost (trigger or heartbeat failure), never hang.
@@ -211,6 +212,7 @@ TEST_CASE("aravis gige: a killed camera is reported lost and reconnected with it
   REQUIRE(std::holds_alternative<ld::GrabError>(r));
   CHECK(std::get<ld::GrabError>(r).code == ld::GrabErrorCode::kCameraLost);
   CHECK_THAT(std::get<ld::GrabError>(r).message, Catch::Contains("lost"));
+  CHECK_THAT(source.last_loss(), Catch::Contains("LL01"));
 
   // Back after a restart, which resets the fake's registers to its defaults.
   REQUIRE(left.start().empty());
@@ -219,6 +221,8 @@ TEST_CASE("aravis gige: a killed camera is reported lost and reconnected with it
   }
   REQUIRE(source.state() == ld::SourceState::kStreaming);
   CHECK(source.counters().reconnects >= 1);
+  // Why it was lost is kept once it is back: an owner that looks only now still learns it.
+  CHECK_THAT(source.last_loss(), Catch::Contains("LL01"));
   std::string exposure;
   REQUIRE(source.read_feature(false, "ExposureTimeAbs", exposure).empty());
   CHECK(std::stod(exposure) == Approx(4321).margin(1));

@@ -133,6 +133,14 @@ std::string write_gige_config(const std::string& dir) {
   return path;
 }
 
+/// Requires `needle` in the daemon's log within `timeout`. On failure the message carries the
+/// log as it is then (an INFO(daemon.log()) above shows the log only as it was at its line).
+void require_log(const DaemonProcess& daemon, const std::string& needle, seconds timeout) {
+  if (!daemon.wait_log(needle, timeout))
+    FAIL("no '" << needle << "' in the daemon's log within " << timeout.count() << " s; the log:\n"
+                << daemon.log());
+}
+
 /// LOCATEs (ids from `next_id` on) until one is not CAMERA_ERROR, bounded; the statuses seen are
 /// added to `journal` (what each id must be journaled as). Returns the last view.
 std::optional<PlcView> locate_until_served(PlcClient& plc, std::uint16_t& next_id,
@@ -185,7 +193,7 @@ TEST_CASE("fault: GigE camera killed and restarted: CAMERA_ERROR, then served ag
   CHECK(plc.read(100, 4).size() == 4);  // still serving
 
   REQUIRE(left.start());
-  REQUIRE(daemon.wait_log("camera back", seconds(40)));
+  require_log(daemon, "camera back", seconds(40));
   served = locate_until_served(plc, id, journal);
   REQUIRE(served);
   CHECK(served->status == code(PlcStatus::kNoLabel));
@@ -245,7 +253,7 @@ TEST_CASE("fault: a GigE camera delivering only incomplete frames: CAMERA_ERROR,
   // survives (resends included). The daemon reconnects but its probes find only incomplete
   // frames: CAMERA_ERROR, and the log and the journal say why.
   REQUIRE(left.start(700));
-  REQUIRE(daemon.wait_log("incomplete frames dropped", seconds(40)));
+  require_log(daemon, "incomplete frames dropped", seconds(40));
   const std::uint16_t rid = id++;
   const auto v = plc.run(kLocate, 0, rid, seconds(30));
   REQUIRE(v);
