@@ -304,6 +304,11 @@ void explain_scene(int index, const Scene& scene, const PipelineResult& res,
     }
     return best;
   };
+  auto quad_area = [](const std::array<cv::Point2d, 4>& q) {
+    double a = 0;
+    for (int k = 0; k < 4; ++k) a += q[k].x * q[(k + 1) % 4].y - q[(k + 1) % 4].x * q[k].y;
+    return std::abs(a) / 2;
+  };
   auto nearest_quad = [&](const LabelDetections& d, const std::array<cv::Point2d, 4>& truth) {
     double best = 1e9;
     for (const auto& q : d.quads) best = std::min(best, corner_gap(q.corners_px, truth));
@@ -349,10 +354,11 @@ void explain_scene(int index, const Scene& scene, const PipelineResult& res,
     const bool tp = best_dist <= 0.3 * tl.pose.short_side_mm && tl.fully_visible;
     if (tp && best_dist < 3) continue;
     std::printf(
-        "scene %d %s det %zu: nearest truth %d at %.1f mm (visible %d, cut %d), size %.0fx%.0f "
-        "vs %.0fx%.0f mm, matches %d, cut %d, corner gap L %.1f px; truth's quad gap L %.1f px "
-        "R %.1f px\n",
+        "scene %d %s det %zu: nearest truth %d at %.1f mm (visible %d, hidden L %d R %d of %.0f "
+        "px, cut %d), size %.0fx%.0f vs %.0fx%.0f mm, matches %d, cut %d, corner gap L %.1f px; "
+        "truth's quad gap L %.1f px R %.1f px\n",
         index, tp ? "LARGE-ERROR" : "FALSE", d, best, best_dist, tl.fully_visible ? 1 : 0,
+        tl.occluded_px_left, tl.occluded_px_right, quad_area(tl.pose.corners_left_px),
         tl.cut_corner_index, l.long_side_mm, l.short_side_mm, tl.pose.long_side_mm,
         tl.pose.short_side_mm, l.matches, l.cut_corner ? 1 : 0,
         corner_gap(l.corners_left_px, tl.pose.corners_left_px),

@@ -40,6 +40,7 @@ nlohmann::json truth_json(const Scene& scene, std::uint64_t seed, const std::str
     l["cut_corner"] = p.cut_corner;
     l["cut_corner_index"] = t.cut_corner_index;
     l["fully_visible"] = t.fully_visible;
+    l["hidden_px"] = {t.occluded_px_left, t.occluded_px_right};
     labels.push_back(l);
   }
   const auto& o = scene.options;

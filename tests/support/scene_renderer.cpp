@@ -326,17 +326,17 @@ PixelBox pixel_box(const Camera& cam, const Surface& s, int w, int h, bool label
           std::min(h - 1, static_cast<int>(std::ceil(y1 + kPad)))};
 }
 
-// Renders the radiance seen by one camera (before blur, gain and noise) and flags the labels that
-// another surface hides somewhere.
+// Renders the radiance seen by one camera (before blur, gain and noise) and counts, per label, the
+// pixels another surface hides (their centre's ray meets it first).
 cv::Mat render_radiance(const World& world, const Camera& cam, int w, int h,
-                        std::vector<char>& label_occluded, int label_count) {
+                        std::vector<int>& label_occluded_px, int label_count) {
   std::vector<PixelBox> boxes, label_boxes;
   for (const auto& s : world.surfaces) {
     boxes.push_back(pixel_box(cam, s, w, h));
     label_boxes.push_back(s.label >= 0 ? pixel_box(cam, s, w, h, true) : PixelBox{1, 1, 0, 0});
   }
-  auto occluded = std::make_unique<std::atomic<bool>[]>(std::max(label_count, 1));
-  for (int i = 0; i < label_count; ++i) occluded[i] = false;
+  auto occluded = std::make_unique<std::atomic<int>[]>(std::max(label_count, 1));
+  for (int i = 0; i < label_count; ++i) occluded[i] = 0;
   cv::Mat radiance(h, w, CV_32F);
   const cv::Mat& grid = *cam.grid;
   const double half_diag2 = (w * w + h * h) / 4.0;
@@ -415,7 +415,7 @@ cv::Mat render_radiance(const World& world, const Camera& cam, int w, int h,
               if (t <= 0) continue;
               const cv::Vec3d rel = o + t * d - s.origin;
               if (inside_label(s, s.ax.dot(rel), s.ay.dot(rel)))
-                occluded[s.label].store(true, std::memory_order_relaxed);
+                occluded[s.label].fetch_add(1, std::memory_order_relaxed);
             }
           }
           const double light = world.light_base * (1 + world.light_gx * point[0] / 1000 +
@@ -448,8 +448,8 @@ cv::Mat render_radiance(const World& world, const Camera& cam, int w, int h,
       }
     }
   });
-  label_occluded.assign(label_count, 0);
-  for (int i = 0; i < label_count; ++i) label_occluded[i] = occluded[i].load() ? 1 : 0;
+  label_occluded_px.assign(label_count, 0);
+  for (int i = 0; i < label_count; ++i) label_occluded_px[i] = occluded[i].load();
   return radiance;
 }
 
@@ -573,7 +573,7 @@ Scene finish(const RigGeometry& rig, const SceneOptions& options, World& world,
   const Camera right = make_camera(scene.calib, true, w, h);
   int label_count = 0;
   for (const auto& s : world.surfaces) label_count = std::max(label_count, s.label + 1);
-  std::vector<char> occ_left, occ_right;
+  std::vector<int> occ_left, occ_right;
   const cv::Mat rad_left = render_radiance(world, left, w, h, occ_left, label_count);
   const cv::Mat rad_right = render_radiance(world, right, w, h, occ_right, label_count);
   const std::uint64_t noise_seed =
@@ -586,7 +586,9 @@ Scene finish(const RigGeometry& rig, const SceneOptions& options, World& world,
   for (const auto& s : world.surfaces) {
     if (s.label < 0) continue;
     TruthLabel t = truth_of(s, left, right);
-    t.fully_visible = !occ_left[s.label] && !occ_right[s.label] &&
+    t.occluded_px_left = occ_left[s.label];
+    t.occluded_px_right = occ_right[s.label];
+    t.fully_visible = occ_left[s.label] == 0 && occ_right[s.label] == 0 &&
                       inside_image(t.pose.corners_left_px, w, h, kBorderPx) &&
                       inside_image(t.pose.corners_right_px, w, h, kBorderPx);
     scene.labels[s.label] = t;

@@ -55,6 +55,10 @@ struct TruthLabel {
   LabelPose pose;
   bool fully_visible =
       true;  ///< false: occluded or touching/outside the image border in either image
+  /// Pixels of the label whose centre's ray meets something else first, per image: how much of
+  /// it is hidden (a label with one hidden pixel is not fully visible).
+  int occluded_px_left = 0;
+  int occluded_px_right = 0;
   int cut_corner_index = -1;  ///< which of corners_mm is cut off, -1 none
   double cut_leg_mm = 0;      ///< length of each chamfer leg along the label sides (0: no cut)
 };
