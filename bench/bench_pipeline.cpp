@@ -191,6 +191,7 @@ std::vector<LabelBound> label_bounds(const Scene& clean, double noise_sigma) {
 
 struct MethodStats {
   int truth_visible = 0, tp = 0, fp = 0, scenes_with_truth = 0, best_valid = 0, failed_runs = 0;
+  int fp_nearly_visible = 0;
   int wrong_size = 0;  // true positives of another outline (other_outline())
   std::vector<double> centroid, distance, normal, in_plane;
   std::vector<double> t_detect, t_match, t_reconstruct, t_refine, t_total;
@@ -435,6 +436,7 @@ int main(int argc, char** argv) {
         st.truth_visible += s.truth_visible;
         st.tp += s.true_positives;
         st.fp += s.false_positives;
+        st.fp_nearly_visible += s.false_positives_nearly_visible;
         if (s.truth_visible > 0) {
           ++st.scenes_with_truth;
           st.best_valid += s.best_valid ? 1 : 0;
@@ -490,6 +492,9 @@ int main(int argc, char** argv) {
                  std::to_string(s.truth_visible) + ")";
         },
         "");
+    row(
+        "false positives: labels at most 1 % hidden",
+        [&](const MethodStats& s) { return std::to_string(s.fp_nearly_visible); }, "");
     row(
         "true positives of another outline (size off > 25 %)",
         [&](const MethodStats& s) { return std::to_string(s.wrong_size); }, "");

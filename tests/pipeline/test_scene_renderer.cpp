@@ -233,6 +233,14 @@ TEST_CASE("renderer: fully_visible is false for border-cut and occluded labels")
   CHECK_FALSE(scene.labels[2].fully_visible);
   CHECK(scene.labels[3].fully_visible);
   CHECK(scene.labels[4].fully_visible);
+  // Hidden pixels are counted: none of a clear label or of one the border cuts; of label 2, a
+  // good part in each image (label 3's box is a 6th of its size).
+  for (int i : {0, 1, 3, 4}) {
+    CHECK(scene.labels[i].occluded_px_left == 0);
+    CHECK(scene.labels[i].occluded_px_right == 0);
+  }
+  CHECK(scene.labels[2].occluded_px_left > 50);
+  CHECK(scene.labels[2].occluded_px_right > 50);
   CHECK(scene.labels[4].pose.cut_corner);
   CHECK(scene.labels[4].cut_corner_index == 2);
   CHECK(scene.labels[4].cut_leg_mm >= 0.15 * 60 - 1e-9);
@@ -348,6 +356,25 @@ TEST_CASE("scene score: truth scores perfectly, misses and occluded detections a
   CHECK(s.errors[1].in_plane_deg < 1e-6);
   CHECK(s.errors[1].size_error == Approx(0.5));
   CHECK(s.errors[0].size_error < 1e-9);
+
+  // A label of which a few pixels are hidden is not fully visible: its detection is a false
+  // positive, counted also as one no image tells from a visible label, until more is hidden.
+  {
+    Scene hidden = scene;
+    TruthLabel& t = hidden.labels[s.errors[0].truth_index];
+    t.fully_visible = false;
+    t.occluded_px_left = 3;
+    PipelineResult just_that;
+    just_that.labels.push_back(t.pose);
+    SceneScore h = score_scene(hidden, just_that);
+    CHECK(h.false_positives == 1);
+    CHECK(h.false_positives_nearly_visible == 1);
+    t.occluded_px_right = 500;
+    h = score_scene(hidden, just_that);
+    CHECK(h.false_positives == 1);
+    CHECK(h.false_positives_nearly_visible == 0);
+  }
+  CHECK(s.false_positives_nearly_visible == 0);  // the occluded label above is well hidden
 
   // A detection rotated 10 degrees in plane and tilted 5 degrees.
   PipelineResult one;

@@ -26,11 +26,18 @@ struct LabelError {
 constexpr double kOtherOutlineSizeError = 0.25;
 inline bool other_outline(const LabelError& e) { return e.size_error > kOtherOutlineSizeError; }
 
+/// A label's share of hidden pixels (per image) up to which SceneScore counts it as nearly visible.
+constexpr double kNearlyVisibleHidden = 0.01;
+
 /// Counts and errors of one pipeline run on one scene.
 struct SceneScore {
   int truth_visible = 0;  ///< fully visible truth labels (the ones a detector should report)
   int detected = 0;       ///< result.labels.size()
   int true_positives = 0, false_positives = 0;
+  /// Of the false positives: a label inside both images of which a few pixels are hidden (at
+  /// most kNearlyVisibleHidden of them in each image), found there. Still false positives; this
+  /// says how many of them no image can tell from a fully visible label.
+  int false_positives_nearly_visible = 0;
   bool best_valid = false;         ///< labels[best] matches a fully visible truth label
   std::vector<LabelError> errors;  ///< one per true positive
 };
