@@ -17,6 +17,7 @@
 #include "pipeline/annotate.hpp"
 #include "pipeline/pipeline.hpp"
 #include "pipeline/result_json.hpp"
+#include "pipeline/warm_up.hpp"
 #include "server/diagnostics_store.hpp"
 #include "server/status_http.hpp"
 
@@ -99,6 +100,34 @@ Result<std::shared_ptr<const DaemonSettings>> build_settings(const config::Daemo
   }
   return std::shared_ptr<const DaemonSettings>(std::move(s));
 }
+
+namespace {
+
+// Builds the pipeline of `recipe` and runs it once on a pair made from the calibration, so that
+// the PLC's first request after a start, a reload or a recipe change does not pay for the first
+// run's allocations and lazily built tables (about 70 ms on the sample rig: 99 ms cold, 30 ms
+// warm). False when it cannot be built: the request that needs it reports why.
+bool warm_pipeline(const DaemonSettings& s, int recipe, std::map<int, Pipeline>& pipelines) {
+  if (pipelines.count(recipe) > 0) return true;
+  const PipelineOptions* options = s.config.recipe_pipeline(recipe);
+  auto created = Pipeline::create(s.calibration, options ? *options : s.config.pipeline);
+  if (!created) return false;
+  const auto [left, right] = warm_up_pair(s.calibration);
+  if (!left.empty()) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const PipelineResult r = created->run(left, right);
+    spdlog::info(
+        "pipeline for recipe {}: warmed up in {:.0f} ms ({} of 1 label found in the "
+        "warm-up pair)",
+        recipe,
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count(),
+        r.labels.size());
+  }
+  pipelines.emplace(recipe, std::move(*created));
+  return true;
+}
+
+}  // namespace
 
 Daemon::Daemon() = default;
 
@@ -186,7 +215,11 @@ Status Daemon::start(const config::DaemonConfig& config, const std::string& conf
   stopping_ = false;
   camera_thread_ =
       std::thread([this, src = std::move(source)]() mutable { camera_loop(std::move(src)); });
-  worker_thread_ = std::thread([this] { worker_loop(); });
+  // Warm before READY=1: a PLC that waits for the service to be up gets a warm first cycle.
+  std::map<int, Pipeline> pipelines;
+  warm_pipeline(*settings_, 0, pipelines);
+  worker_thread_ =
+      std::thread([this, p = std::move(pipelines)]() mutable { worker_loop(std::move(p)); });
   started_ = true;
 
   sd_notifyf(0, "READY=1\nSTATUS=serving Modbus on %s:%d\nMAINPID=%d", config.modbus.listen.c_str(),
@@ -469,8 +502,9 @@ void Daemon::camera_loop(std::unique_ptr<drivers::StereoSource> source) {
   source->close();
 }
 
-void Daemon::worker_loop() {
-  std::map<int, Pipeline> pipelines;  // per recipe, built on first use with the current settings
+void Daemon::worker_loop(std::map<int, Pipeline> pipelines) {
+  // Per recipe, built with the current settings: the active recipe's while idle (warmed up),
+  // any other on first use.
   std::uint64_t generation = settings_generation_.load();
   std::shared_ptr<const DaemonSettings> s = settings();
   DiagnosticsStore diagnostics;
@@ -493,15 +527,17 @@ void Daemon::worker_loop() {
       }
     }
     auto job = job_queue_.pop_for(std::chrono::milliseconds(200));
-    if (!job) {
-      if (stopping_) break;
-      continue;
-    }
     if (const auto g = settings_generation_.load(); g != generation) {
       generation = g;
       s = settings();
       pipelines.clear();
       apply_outputs();
+    }
+    if (!job) {
+      if (stopping_) break;
+      // Idle: a reload or a SELECT since the last request leaves the active recipe cold.
+      warm_pipeline(*s, active_recipe_.load(), pipelines);
+      continue;
     }
 
     RequestRecord record;

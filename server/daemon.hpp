@@ -7,6 +7,7 @@
 #include <atomic>
 #include <chrono>
 #include <cstdint>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -16,6 +17,7 @@
 
 #include "config/daemon_config.hpp"
 #include "drivers/stereo_source.hpp"
+#include "pipeline/pipeline.hpp"
 #include "pipeline/rigid_transform.hpp"
 #include "pipeline/stereo_calibration.hpp"
 #include "protocol/plc_server.hpp"
@@ -125,7 +127,8 @@ class Daemon final : public protocol::PlcHandler {
 
  private:
   void camera_loop(std::unique_ptr<drivers::StereoSource> source);
-  void worker_loop();
+  /// `pipelines`: per recipe, those already built (and warmed up) before the thread started.
+  void worker_loop(std::map<int, Pipeline> pipelines);
   [[nodiscard]] std::shared_ptr<const DaemonSettings> settings() const;
 
   mutable std::mutex settings_mutex_;

@@ -270,6 +270,40 @@ TEST_CASE("SIGHUP: a bad file is rejected and the running config stays, a good o
   CHECK(lines[4]["recipe"] == 5);
 }
 
+TEST_CASE("warm-up: the active recipe's pipeline runs once before READY, after RECIPE and reload",
+          "[integration][threads]") {
+  TempDir dir;
+  write_scene(dir.path(), three_labels());
+  const std::string config =
+      write_config(dir.path(), "d.yaml", "recipes:\n  - {number: 5, name: small}\n");
+  DaemonProcess daemon(dir.path());
+  REQUIRE(daemon.start(config));
+  INFO(daemon.log());
+  // Before READY=1 (the harness returns once the daemon says ready), on a pair where it finds
+  // the pair's one label: every stage ran.
+  const std::string log = daemon.log();
+  const auto warm0 = log.find("pipeline for recipe 0: warmed up");
+  REQUIRE(warm0 != std::string::npos);
+  CHECK(warm0 < log.find("info ready"));
+  CHECK(log.find("(1 of 1 label found", warm0) != std::string::npos);
+  CHECK(daemon.count_log("warmed up") == 1);
+
+  // Recipe 5 is warmed up once selected, while the daemon is idle, and serves.
+  PlcClient plc(daemon.port());
+  REQUIRE(plc.run(kRecipe, 5, 1, seconds(5))->status == code(PlcStatus::kOk));
+  REQUIRE(daemon.wait_log("pipeline for recipe 5: warmed up", seconds(10)));
+  const auto located = plc.run(kLocate, 0, 2);
+  REQUIRE(located);
+  CHECK(located->status == code(PlcStatus::kOk));
+  CHECK(daemon.count_log("pipeline for recipe 5: warmed up") == 1);  // not again for the LOCATE
+
+  // A reload makes new pipelines: the active one is warmed up again.
+  daemon.send_signal(SIGHUP);
+  REQUIRE(daemon.wait_log("reload: " + config + " applied", seconds(30)));
+  CHECK(wait_for([&] { return daemon.count_log("pipeline for recipe 5: warmed up") == 2; }));
+  CHECK(daemon.count_log("pipeline for recipe 0: warmed up") == 1);
+}
+
 TEST_CASE("SIGTERM stops cleanly, also with a LOCATE running", "[integration][threads]") {
   TempDir dir;
   write_scene(dir.path(), three_labels());
