@@ -161,6 +161,8 @@ int main(int argc, char** argv) {
   std::printf("trigger -> done_id (PLC side, ms): median %.2f  p90 %.2f  p99 %.2f  max %.2f\n",
               percentile(latency_ms, 0.5), percentile(latency_ms, 0.9),
               percentile(latency_ms, 0.99), percentile(latency_ms, 1.0));
+  // The first request after the start: what a cell waits for after every restart.
+  if (!latency_ms.empty()) std::printf("first request (PLC side, ms): %.2f\n", latency_ms.front());
   std::printf("cycle_ms register (daemon side, ms): median %.0f  p99 %.0f\n",
               percentile(cycle_ms, 0.5), percentile(cycle_ms, 0.99));
   std::printf("RSS after %zu requests: %s kB (peak %s kB)\n", latency_ms.size(),
