@@ -103,15 +103,20 @@ Result<std::shared_ptr<const DaemonSettings>> build_settings(const config::Daemo
 
 namespace {
 
+// The pipeline of `recipe` (the default one for recipe 0 or a number without a recipe).
+Result<Pipeline> make_pipeline(const DaemonSettings& s, int recipe) {
+  const PipelineOptions* options = s.config.recipe_pipeline(recipe);
+  return Pipeline::create(s.calibration, options ? *options : s.config.pipeline);
+}
+
 // Builds the pipeline of `recipe` and runs it once on a pair made from the calibration, so that
 // the PLC's first request after a start, a reload or a recipe change does not pay for the first
 // run's allocations and lazily built tables (about 70 ms on the sample rig: 99 ms cold, 30 ms
-// warm). False when it cannot be built: the request that needs it reports why.
-bool warm_pipeline(const DaemonSettings& s, int recipe, std::map<int, Pipeline>& pipelines) {
-  if (pipelines.count(recipe) > 0) return true;
-  const PipelineOptions* options = s.config.recipe_pipeline(recipe);
-  auto created = Pipeline::create(s.calibration, options ? *options : s.config.pipeline);
-  if (!created) return false;
+// warm). Nothing when it cannot be built: the request that needs it reports why.
+void warm_pipeline(const DaemonSettings& s, int recipe, std::map<int, Pipeline>& pipelines) {
+  if (pipelines.count(recipe) > 0) return;
+  auto created = make_pipeline(s, recipe);
+  if (!created) return;
   const auto [left, right] = warm_up_pair(s.calibration);
   if (!left.empty()) {
     const auto t0 = std::chrono::steady_clock::now();
@@ -124,7 +129,6 @@ bool warm_pipeline(const DaemonSettings& s, int recipe, std::map<int, Pipeline>&
         r.labels.size());
   }
   pipelines.emplace(recipe, std::move(*created));
-  return true;
 }
 
 }  // namespace
@@ -552,8 +556,7 @@ void Daemon::worker_loop(std::map<int, Pipeline> pipelines) {
       out.frame_seq = static_cast<std::uint32_t>(job->frame->sequence);
       auto it = pipelines.find(record.recipe);
       if (it == pipelines.end()) {
-        const PipelineOptions* options = s->config.recipe_pipeline(record.recipe);
-        auto created = Pipeline::create(s->calibration, options ? *options : s->config.pipeline);
+        auto created = make_pipeline(*s, record.recipe);
         if (created)
           it = pipelines.emplace(record.recipe, std::move(*created)).first;
         else
