@@ -305,11 +305,6 @@ void explain_scene(int index, const Scene& scene, const PipelineResult& res,
     }
     return best;
   };
-  auto quad_area = [](const std::array<cv::Point2d, 4>& q) {
-    double a = 0;
-    for (int k = 0; k < 4; ++k) a += q[k].x * q[(k + 1) % 4].y - q[(k + 1) % 4].x * q[k].y;
-    return std::abs(a) / 2;
-  };
   auto nearest_quad = [&](const LabelDetections& d, const std::array<cv::Point2d, 4>& truth) {
     double best = 1e9;
     for (const auto& q : d.quads) best = std::min(best, corner_gap(q.corners_px, truth));

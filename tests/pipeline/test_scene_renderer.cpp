@@ -239,6 +239,8 @@ TEST_CASE("renderer: fully_visible is false for border-cut and occluded labels")
     CHECK(scene.labels[i].occluded_px_left == 0);
     CHECK(scene.labels[i].occluded_px_right == 0);
   }
+  CHECK_FALSE(scene.labels[1].inside_images);
+  for (int i : {0, 2, 3, 4}) CHECK(scene.labels[i].inside_images);
   CHECK(scene.labels[2].occluded_px_left > 50);
   CHECK(scene.labels[2].occluded_px_right > 50);
   CHECK(scene.labels[4].pose.cut_corner);

@@ -588,9 +588,9 @@ Scene finish(const RigGeometry& rig, const SceneOptions& options, World& world,
     TruthLabel t = truth_of(s, left, right);
     t.occluded_px_left = occ_left[s.label];
     t.occluded_px_right = occ_right[s.label];
-    t.fully_visible = occ_left[s.label] == 0 && occ_right[s.label] == 0 &&
-                      inside_image(t.pose.corners_left_px, w, h, kBorderPx) &&
+    t.inside_images = inside_image(t.pose.corners_left_px, w, h, kBorderPx) &&
                       inside_image(t.pose.corners_right_px, w, h, kBorderPx);
+    t.fully_visible = occ_left[s.label] == 0 && occ_right[s.label] == 0 && t.inside_images;
     scene.labels[s.label] = t;
   }
   return scene;

@@ -59,6 +59,7 @@ struct TruthLabel {
   /// it is hidden (a label with one hidden pixel is not fully visible).
   int occluded_px_left = 0;
   int occluded_px_right = 0;
+  bool inside_images = true;  ///< its corners inside both images, clear of the border
   int cut_corner_index = -1;  ///< which of corners_mm is cut off, -1 none
   double cut_leg_mm = 0;      ///< length of each chamfer leg along the label sides (0: no cut)
 };

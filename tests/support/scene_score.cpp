@@ -9,23 +9,11 @@
 namespace labelpose::testing {
 namespace {
 
-double quad_area(const std::array<cv::Point2d, 4>& q) {
-  double a = 0;
-  for (int k = 0; k < 4; ++k) a += q[k].x * q[(k + 1) % 4].y - q[(k + 1) % 4].x * q[k].y;
-  return std::abs(a) / 2;
-}
-
 // Hidden by a few pixels only, and inside both images: what a fully visible label looks like.
-bool nearly_visible(const TruthLabel& t, cv::Size image) {
-  const auto inside = [&](const std::array<cv::Point2d, 4>& q) {
-    for (const auto& p : q)
-      if (p.x < 3 || p.y < 3 || p.x > image.width - 4 || p.y > image.height - 4) return false;
-    return true;
-  };
-  return t.occluded_px_left + t.occluded_px_right > 0 &&
+bool nearly_visible(const TruthLabel& t) {
+  return t.occluded_px_left + t.occluded_px_right > 0 && t.inside_images &&
          t.occluded_px_left <= kNearlyVisibleHidden * quad_area(t.pose.corners_left_px) &&
-         t.occluded_px_right <= kNearlyVisibleHidden * quad_area(t.pose.corners_right_px) &&
-         inside(t.pose.corners_left_px) && inside(t.pose.corners_right_px);
+         t.occluded_px_right <= kNearlyVisibleHidden * quad_area(t.pose.corners_right_px);
 }
 
 double angle_deg(const cv::Vec3d& a, const cv::Vec3d& b) {
@@ -34,6 +22,12 @@ double angle_deg(const cv::Vec3d& a, const cv::Vec3d& b) {
 }
 
 }  // namespace
+
+double quad_area(const std::array<cv::Point2d, 4>& q) {
+  double a = 0;
+  for (int k = 0; k < 4; ++k) a += q[k].x * q[(k + 1) % 4].y - q[(k + 1) % 4].x * q[k].y;
+  return std::abs(a) / 2;
+}
 
 SceneScore score_scene(const Scene& scene, const PipelineResult& result) {
   SceneScore score;
@@ -53,7 +47,7 @@ SceneScore score_scene(const Scene& scene, const PipelineResult& result) {
     }
     if (best < 0 || used[best] || !scene.labels[best].fully_visible) {
       ++score.false_positives;
-      if (best >= 0 && !used[best] && nearly_visible(scene.labels[best], scene.left.size()))
+      if (best >= 0 && !used[best] && nearly_visible(scene.labels[best]))
         ++score.false_positives_nearly_visible;
       if (best >= 0) used[best] = 1;
       continue;

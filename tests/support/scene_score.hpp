@@ -42,6 +42,9 @@ struct SceneScore {
   std::vector<LabelError> errors;  ///< one per true positive
 };
 
+/// Area of a quad (px², either orientation).
+double quad_area(const std::array<cv::Point2d, 4>& q);
+
 /// A detection matches a truth label when its centroid is within 0.3 * short side of the truth
 /// centroid (closest truth first, each truth matched once). A detection of a label that is not
 /// fully visible, a second detection of the same label, or one matching nothing is a false
