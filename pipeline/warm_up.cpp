@@ -11,11 +11,14 @@
 #include <opencv2/imgproc.hpp>
 #include <vector>
 
+#include "pipeline/pixel_rays.hpp"
+
 namespace labelpose {
 namespace {
 
 constexpr double kDisparityPx = 48;      // sets the distance: f * baseline / this
 constexpr double kWidthShare = 1.0 / 6;  // the label's long side, as a share of the image width
+constexpr double kBoxHalf = 0.8;         // the box's half side, in label lengths
 constexpr double kFloorGrey = 45, kBoxGrey = 120, kPaperGrey = 215, kInkGrey = 40;
 
 // A fixed pseudo-random value in [0, 1) per integer cell: the print's bars and glyphs.
@@ -30,8 +33,7 @@ double cell_hash(int a, int b) {
 
 // Grey level at label coordinates (u, v) mm from the label centre; L x S label, box around it.
 double albedo(double u, double v, double L, double S) {
-  const double bu = 0.8 * L, bv = 0.8 * L;
-  if (std::abs(u) > bu || std::abs(v) > bv) return kFloorGrey;
+  if (std::abs(u) > kBoxHalf * L || std::abs(v) > kBoxHalf * L) return kFloorGrey;
   if (std::abs(u) > L / 2 || std::abs(v) > S / 2) return kBoxGrey;
   // Print inside an 8 % margin: a barcode on the left third, lines of glyphs on the rest.
   const double x = (u + L / 2) / L, y = (v + S / 2) / S;
@@ -60,7 +62,7 @@ cv::Mat render(const StereoCalibration& c, bool right, const cv::Vec3d& centre, 
   std::vector<cv::Point3d> outline;
   for (const double su : {-1.0, 1.0})
     for (const double sv : {-1.0, 1.0})
-      outline.emplace_back(cv::Point3d(centre + 0.8 * L * (su * ax + sv * ay)));
+      outline.emplace_back(cv::Point3d(centre + kBoxHalf * L * (su * ax + sv * ay)));
   std::vector<cv::Point2d> img;
   cv::Mat rvec;
   cv::Rodrigues(cv::Mat(Rc), rvec);
@@ -78,7 +80,7 @@ cv::Mat render(const StereoCalibration& c, bool right, const cv::Vec3d& centre, 
     px.reserve(static_cast<size_t>(roi.area()));
     for (int y = roi.y; y < roi.br().y; ++y)
       for (int x = roi.x; x < roi.br().x; ++x) px.emplace_back(x, y);
-    cv::undistortPoints(px, nrm, M, D);
+    cv::undistortPoints(px, nrm, M, D, cv::noArray(), cv::noArray(), precise_undistort_criteria());
     for (size_t i = 0; i < px.size(); ++i) {
       const cv::Vec3d d = Rc.t() * cv::Vec3d(nrm[i].x, nrm[i].y, 1.0);
       const double den = n.dot(d);
