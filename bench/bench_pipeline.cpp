@@ -33,6 +33,8 @@ struct Args {
   bool explain = false;  // print every miss and false positive of the first method
   std::string config;    // pipeline YAML applied on top of the fast method's defaults
   int crb_scenes = 5;
+  // Radial distortion of both cameras (RigGeometry::k1, k2); NAN keeps the geometry's own.
+  double k1 = NAN, k2 = NAN;
 };
 
 void usage() {
@@ -40,7 +42,9 @@ void usage() {
       stderr,
       "usage: bench_pipeline [--scenes N] [--seed S] [--geometry paper|close|both]\n"
       "                      [--method fast|paper|both] [--repeatability] [--crb-scenes N]\n"
-      "                      [--explain] [--config PIPELINE.yaml]\n");
+      "                      [--explain] [--config PIPELINE.yaml] [--k1 K1] [--k2 K2]\n"
+      "  --k1, --k2: the rigs' radial distortion (default -0.08, 0.02; a wide lens: -0.28, "
+      "0.11)\n");
 }
 
 bool parse(int argc, char** argv, Args& a) {
@@ -48,13 +52,19 @@ bool parse(int argc, char** argv, Args& a) {
     const std::string k = argv[i];
     auto value = [&]() -> const char* { return i + 1 < argc ? argv[++i] : nullptr; };
     if (k == "--scenes" || k == "--seed" || k == "--geometry" || k == "--method" ||
-        k == "--crb-scenes" || k == "--config") {
+        k == "--crb-scenes" || k == "--config" || k == "--k1" || k == "--k2") {
       const char* v = value();
       if (!v) return false;
       const std::string s = v;
       if (k == "--scenes") a.scenes = std::max(1, std::atoi(v));
       if (k == "--crb-scenes") a.crb_scenes = std::max(0, std::atoi(v));
       if (k == "--config") a.config = s;
+      if (k == "--k1" || k == "--k2") {
+        char* end = nullptr;
+        const double d = std::strtod(v, &end);
+        if (end == v || *end != '\0' || !std::isfinite(d)) return false;
+        (k == "--k1" ? a.k1 : a.k2) = d;
+      }
       if (k == "--seed") a.seed = std::strtoull(v, nullptr, 10);
       if (k == "--geometry") {
         if (s == "both")
@@ -374,7 +384,13 @@ int main(int argc, char** argv) {
   std::printf("# bench_pipeline: %d scenes per geometry, seed %llu, %d threads\n\n", args.scenes,
               static_cast<unsigned long long>(args.seed), cv::getNumThreads());
   for (const auto& geometry : args.geometries) {
-    const RigGeometry rig = rig_named(geometry);
+    RigGeometry rig = rig_named(geometry);
+    if (!std::isnan(args.k1)) rig.k1 = args.k1;
+    if (!std::isnan(args.k2)) rig.k2 = args.k2;
+    if (const Status st = rig.validate(); !st) {
+      std::fprintf(stderr, "bench_pipeline: %s\n", st.error().c_str());
+      return 2;
+    }
     // Render first: timing below covers the pipeline only.
     const auto r0 = std::chrono::steady_clock::now();
     std::vector<Scene> scenes;
@@ -453,9 +469,11 @@ int main(int argc, char** argv) {
       stats.push_back(std::move(st));
     }
 
-    std::printf("## Geometry %s: %dx%d, f %.0f px, baseline %.0f mm, labels at %.0f-%.0f mm\n\n",
-                geometry.c_str(), rig.width, rig.height, rig.focal_px, rig.baseline_mm,
-                rig.distance_min_mm, rig.distance_max_mm);
+    std::printf(
+        "## Geometry %s: %dx%d, f %.0f px, baseline %.0f mm, labels at %.0f-%.0f mm, k1 %.3g "
+        "k2 %.3g\n\n",
+        geometry.c_str(), rig.width, rig.height, rig.focal_px, rig.baseline_mm, rig.distance_min_mm,
+        rig.distance_max_mm, rig.k1, rig.k2);
     std::printf(
         "%d scenes (rendered in %.1f s), mean %.1f labels per scene, noise sigma %.1f; "
         "CRB from %zu labels of %d scenes, median label area %.0f px\n\n",
