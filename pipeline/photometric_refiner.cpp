@@ -20,6 +20,7 @@
 
 #include "pipeline/edge_refiner.hpp"
 #include "pipeline/image_sampling.hpp"
+#include "pipeline/lens_distortion.hpp"
 #include "pipeline/pixel_rays.hpp"
 
 namespace labelpose {
@@ -65,56 +66,6 @@ namespace {
 constexpr int kParams = 7;  // 3 plane (scaled inverse depth) + gain, gain x/y gradient, offset
 using Vec7 = Eigen::Matrix<double, kParams, 1>;
 using Mat7 = Eigen::Matrix<double, kParams, kParams>;
-
-// The OpenCV distortion model restricted to k1 k2 p1 p2 k3 k4 k5 k6 (the thin-prism and tilt
-// terms of 12/14-coefficient models must be zero), with its Jacobian. Evaluated per pixel per
-// iteration, where cv::projectPoints' per-call overhead would dominate.
-struct Distortion {
-  double k1 = 0, k2 = 0, p1 = 0, p2 = 0, k3 = 0, k4 = 0, k5 = 0, k6 = 0;
-
-  void apply(double x, double y, double& xd, double& yd, double J[4]) const {
-    const double r2 = x * x + y * y, r4 = r2 * r2, r6 = r4 * r2;
-    const double num = 1 + k1 * r2 + k2 * r4 + k3 * r6;
-    const double den = 1 + k4 * r2 + k5 * r4 + k6 * r6;
-    const double radial = num / den;
-    const double dnum = k1 + 2 * k2 * r2 + 3 * k3 * r4;
-    const double dden = k4 + 2 * k5 * r2 + 3 * k6 * r4;
-    const double dradial = (dnum * den - num * dden) / (den * den);  // d radial / d r2
-    xd = x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x);
-    yd = y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y;
-    J[0] = radial + 2 * x * x * dradial + 2 * p1 * y + 6 * p2 * x;
-    J[1] = 2 * x * y * dradial + 2 * p1 * x + 2 * p2 * y;
-    J[2] = 2 * x * y * dradial + 2 * p1 * x + 2 * p2 * y;
-    J[3] = radial + 2 * y * y * dradial + 6 * p1 * y + 2 * p2 * x;
-  }
-};
-
-Result<Distortion> read_distortion(const cv::Mat& dist, const char* key) {
-  cv::Mat d;
-  dist.convertTo(d, CV_64F);
-  d = d.reshape(1, 1);
-  const int n = d.cols;
-  if (n != 4 && n != 5 && n != 8 && n != 12 && n != 14)
-    return Error{std::string("photometric refiner: ") + key +
-                 " must have 4, 5, 8, 12 or 14 entries"};
-  for (int i = 8; i < n; ++i)
-    if (d.at<double>(i) != 0)
-      return Error{std::string("photometric refiner: ") + key +
-                   " thin-prism/tilt terms are not supported (must be 0)"};
-  Distortion out;
-  const double* p = d.ptr<double>();
-  out.k1 = p[0];
-  out.k2 = p[1];
-  out.p1 = p[2];
-  out.p2 = p[3];
-  if (n >= 5) out.k3 = p[4];
-  if (n >= 8) {
-    out.k4 = p[5];
-    out.k5 = p[6];
-    out.k6 = p[7];
-  }
-  return out;
-}
 
 // Image, gradients and offset of one pyramid level of a region of interest.
 struct Level {
@@ -170,7 +121,7 @@ struct Sample {
 
 struct Camera {
   cv::Matx33d K;
-  Distortion dist;
+  LensDistortion dist;
 };
 
 struct Problem {
@@ -286,7 +237,7 @@ PlaneRefinement refine_plane_photometric(const cv::Mat& left_gray, const cv::Mat
     return fail("images must be non-empty CV_8UC1");
   if (!(initial.distance_mm > 0) || !(std::abs(cv::norm(initial.normal) - 1) < 1e-6))
     return fail("initial plane needs a unit normal and distance_mm > 0");
-  auto right_dist = read_distortion(calib.D2, "D2");
+  auto right_dist = LensDistortion::from(calib.D2, "D2");
   if (!right_dist) return fail(right_dist.error());
   const Camera right_cam{calib.M2, *right_dist};
 
@@ -312,9 +263,7 @@ PlaneRefinement refine_plane_photometric(const cv::Mat& left_gray, const cv::Mat
   // Right corners through the initial plane: they locate the right region and its outline.
   std::vector<cv::Point2d> corners_in(label_corners_left_px.begin(), label_corners_left_px.end());
   std::vector<cv::Point2d> corners_norm;
-  const cv::TermCriteria precise = precise_undistort_criteria();
-  cv::undistortPoints(corners_in, corners_norm, calib.M1, calib.D1, cv::noArray(), cv::noArray(),
-                      precise);
+  undistort_points_precise(corners_in, calib.M1, calib.D1, corners_norm);
   cv::Point2d centre_norm(0, 0);
   for (const auto& p : corners_norm) centre_norm += p * 0.25;
   std::vector<cv::Point3d> corners_right_3d;
@@ -415,7 +364,7 @@ PlaneRefinement refine_plane_photometric(const cv::Mat& left_gray, const cv::Mat
       for (size_t i = 0; i < px.size(); ++i) ipx[i] = cv::Point(cvRound(px[i].x), cvRound(px[i].y));
       left_rays->lookup(ipx, norm);
     } else {
-      cv::undistortPoints(px, norm, calib.M1, calib.D1, cv::noArray(), cv::noArray(), precise);
+      undistort_points_precise(px, calib.M1, calib.D1, norm);
     }
     std::vector<Sample> samples(px.size());
     double mean_left = 0;

@@ -1,13 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
 #include "pipeline/pixel_rays.hpp"
 
-#include <opencv2/calib3d.hpp>
-
 namespace labelpose {
-
-cv::TermCriteria precise_undistort_criteria() {
-  return cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 30, 1e-10);
-}
 
 PixelRays::PixelRays(const cv::Matx33d& camera_matrix, const cv::Mat& dist, cv::Size image_size)
     : camera_matrix_(camera_matrix),
@@ -26,8 +20,7 @@ void PixelRays::fill_tile(int tx, int ty) const {
   px.reserve(static_cast<size_t>(kTile) * kTile);
   for (int y = y0; y < y1; ++y)
     for (int x = x0; x < x1; ++x) px.emplace_back(x, y);
-  cv::undistortPoints(px, norm, camera_matrix_, dist_, cv::noArray(), cv::noArray(),
-                      precise_undistort_criteria());
+  undistort_points_precise(px, camera_matrix_, dist_, norm);
   size_t k = 0;
   for (int y = y0; y < y1; ++y) {
     for (int x = x0; x < x1; ++x, ++k) {
@@ -58,8 +51,7 @@ void PixelRays::lookup(const std::vector<cv::Point>& px, std::vector<cv::Point2d
   }
   if (!outside.empty()) {
     std::vector<cv::Point2d> norm;
-    cv::undistortPoints(outside, norm, camera_matrix_, dist_, cv::noArray(), cv::noArray(),
-                        precise_undistort_criteria());
+    undistort_points_precise(outside, camera_matrix_, dist_, norm);
     for (size_t k = 0; k < outside.size(); ++k) out[outside_index[k]] = norm[k];
   }
 }

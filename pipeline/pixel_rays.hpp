@@ -7,20 +7,18 @@
 #include <opencv2/core.hpp>
 #include <vector>
 
+#include "pipeline/lens_distortion.hpp"
+
 namespace labelpose {
 
-/// The iteration cv::undistortPoints runs where sub-millipixel precision matters (the
-/// photometric refiner's samples and corners): to 1e-10 in normalised coordinates.
-cv::TermCriteria precise_undistort_criteria();
-
 /// The normalised coordinates (x/z, y/z) of the rays through the integer pixels of one camera,
-/// from cv::undistortPoints with precise_undistort_criteria(). The photometric refiner needs them
-/// for every pixel of every label at every frame (about 400 ns a pixel in OpenCV); the pixels are
+/// from undistort_points_precise(). The photometric refiner needs them for every pixel of every
+/// label at every frame (about 30 ns a pixel, 175 ns in cv::undistortPoints); the pixels are
 /// the same each frame, so they are computed a 32x32 tile at a time on first use and kept
 /// (16 bytes a pixel). The table is left unwritten until its tile is filled, so that only the
 /// pages of tiles in use are ever touched: zeroing all 19.7 MB of a 1280x960 camera's (4 800
 /// pages) cost a `labelpose detect` run 3 200 page faults more than filling its tiles does. The
-/// values are exactly those of a direct call. Thread-safe.
+/// values are exactly those of undistort_points_precise() on the same pixels. Thread-safe.
 class PixelRays {
  public:
   PixelRays(const cv::Matx33d& camera_matrix, const cv::Mat& dist, cv::Size image_size);

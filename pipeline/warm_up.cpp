@@ -80,7 +80,7 @@ cv::Mat render(const StereoCalibration& c, bool right, const cv::Vec3d& centre, 
     px.reserve(static_cast<size_t>(roi.area()));
     for (int y = roi.y; y < roi.br().y; ++y)
       for (int x = roi.x; x < roi.br().x; ++x) px.emplace_back(x, y);
-    cv::undistortPoints(px, nrm, M, D, cv::noArray(), cv::noArray(), precise_undistort_criteria());
+    undistort_points_precise(px, M, D, nrm);
     for (size_t i = 0; i < px.size(); ++i) {
       const cv::Vec3d d = Rc.t() * cv::Vec3d(nrm[i].x, nrm[i].y, 1.0);
       const double den = n.dot(d);
