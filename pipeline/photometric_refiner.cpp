@@ -223,7 +223,7 @@ PlaneRefinement refine_plane_photometric(const cv::Mat& left_gray, const cv::Mat
                                          const std::array<cv::Point2d, 4>& label_corners_left_px,
                                          const PlaneInLeft& initial,
                                          const PhotometricRefinerOptions& options,
-                                         const PixelRays* left_rays) {
+                                         const PixelRays* left_rays, OutlineBlur known_blur) {
   PlaneRefinement out;
   out.plane = initial;
   auto fail = [&out](std::string message) {
@@ -289,7 +289,10 @@ PlaneRefinement refine_plane_photometric(const cv::Mat& left_gray, const cv::Mat
 
   // Blur matching: the sharper camera's patch is blurred by the difference of the edge blurs.
   double extra_left = 0, extra_right = 0;
-  if (options.estimate_blur) {
+  if (options.estimate_blur && known_blur.left_px > 0 && known_blur.right_px > 0) {
+    out.blur_left_px = known_blur.left_px;
+    out.blur_right_px = known_blur.right_px;
+  } else if (options.estimate_blur) {
     EdgeRefinerOptions eo;
     eo.search_px = 2.0;
     std::array<cv::Point2d, 4> rc{};
@@ -300,9 +303,11 @@ PlaneRefinement refine_plane_photometric(const cv::Mat& left_gray, const cv::Mat
     if (ql.ok && qr.ok && ql.edge_blur_px > 0 && qr.edge_blur_px > 0) {
       out.blur_left_px = ql.edge_blur_px;
       out.blur_right_px = qr.edge_blur_px;
-      const double d2 = qr.edge_blur_px * qr.edge_blur_px - ql.edge_blur_px * ql.edge_blur_px;
-      (d2 > 0 ? extra_left : extra_right) = std::sqrt(std::abs(d2));
     }
+  }
+  if (out.blur_left_px > 0 && out.blur_right_px > 0) {
+    const double d2 = out.blur_right_px * out.blur_right_px - out.blur_left_px * out.blur_left_px;
+    (d2 > 0 ? extra_left : extra_right) = std::sqrt(std::abs(d2));
   }
   const double sigma_left = std::hypot(options.presmooth_sigma, extra_left);
   const double sigma_right = std::hypot(options.presmooth_sigma, extra_right);

@@ -80,15 +80,24 @@ struct PlaneRefinement {
   cv::Matx33d plane_covariance = cv::Matx33d::zeros();
 };
 
+/// The two cameras' edge blur of a label's outline (px, as QuadRefinement::edge_blur_px), when the
+/// caller's own edge refinement of the outline measured it; 0: not known.
+struct OutlineBlur {
+  double left_px = 0, right_px = 0;
+};
+
 /// Refines `initial` so the left image region inside label_corners_left_px (distorted pixels,
 /// ordered around the polygon), widened by options.ring_px, maps photometrically onto the right
 /// image through the plane-induced mapping. On failure ok=false, plane = initial. `left_rays`, when
 /// given for the left image's size, supplies the left pixels' rays (the result is the same).
+/// `known_blur`, with both blurs known, is used for options.estimate_blur instead of fitting the
+/// outline's edges in both images once more.
 PlaneRefinement refine_plane_photometric(const cv::Mat& left_gray, const cv::Mat& right_gray,
                                          const StereoCalibration& calib,
                                          const std::array<cv::Point2d, 4>& label_corners_left_px,
                                          const PlaneInLeft& initial,
                                          const PhotometricRefinerOptions& options,
-                                         const PixelRays* left_rays = nullptr);
+                                         const PixelRays* left_rays = nullptr,
+                                         OutlineBlur known_blur = {});
 
 }  // namespace labelpose

@@ -61,6 +61,8 @@ struct RefinedQuad {
   /// corners far from the detector's): every side then counts as weak, the outline goes on with
   /// the detector's corners, and the other image's outline must find it again.
   bool edges_fitted = true;
+  /// The edge refiner's blur of the outline (QuadRefinement::edge_blur_px; 0: not fitted).
+  double edge_blur_px = 0;
   bool ok = false;
 };
 
@@ -307,6 +309,7 @@ std::vector<RefinedQuad> Pipeline::Impl::refine(const cv::Mat& gray, const Label
         have_normalised = true;
         r.edge_support = q.edge_support;
         r.edge_gap = q.edge_gap;
+        r.edge_blur_px = q.edge_blur_px;
       } else {
         // A disc in a dark square of print, a label's piece, a box's outline 10-20 px off the
         // label's: until 21 Dec 2026 such an outline went on with no weak side, as a whole one.
@@ -412,6 +415,7 @@ bool Pipeline::Impl::recover(const cv::Mat& from, const cv::Mat& to, const Refin
   out.quad = q.quad;
   out.quad.corners_px = r.corners_px;
   out.normalised = r.corners_normalised;
+  out.edge_blur_px = r.edge_blur_px;
   out.quad.centroid_px = cv::Point2d(0, 0);
   for (const auto& p : out.quad.corners_px) out.quad.centroid_px += 0.25 * p;
   std::vector<cv::Point2f> poly(out.quad.corners_px.begin(), out.quad.corners_px.end());
@@ -482,7 +486,8 @@ bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const Ref
     }
   }
   std::array<cv::Point2d, 4> right_px{}, right_norm{};
-  std::array<bool, 4> right_weak{};  // right side k pairs with left side k
+  double right_blur = rq.edge_blur_px;  // of the right outline as it stands
+  std::array<bool, 4> right_weak{};     // right side k pairs with left side k
   std::array<double, 4> right_support{}, right_gap{};
   for (int k = 0; k < 4; ++k) {
     right_support[k] = rq.edge_support[(k + shift) % 4];
@@ -589,11 +594,13 @@ bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const Ref
         if (refind(true, lq.normalised, *band, q, on_lines) && on_lines) {
           right_px = q.corners_px;
           right_norm = q.corners_normalised;
+          right_blur = q.edge_blur_px;
           return;
         }
         if (refind(false, right_norm, *band, q, on_lines) && on_lines) {
           lq.quad.corners_px = q.corners_px;
           lq.normalised = q.corners_normalised;
+          lq.edge_blur_px = q.edge_blur_px;
           lq.quad.cut_corner = rq.quad.cut_corner;
           return;
         }
@@ -624,12 +631,14 @@ bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const Ref
           return reject("its right outline, found again from the left, is not whole");
         right_px = q.corners_px;
         right_norm = q.corners_normalised;
+        right_blur = q.edge_blur_px;
       }
       if (left_weak) {
         if (!refind(false, right_norm, narrow, q, on_lines))
           return reject("its left outline, found again from the right, is not whole");
         lq.quad.corners_px = q.corners_px;
         lq.normalised = q.corners_normalised;
+        lq.edge_blur_px = q.edge_blur_px;
       }
       // A side found again can move a corner off its epipolar line (the other image's outline
       // off by a pixel there too): mended as above.
@@ -740,7 +749,7 @@ bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const Ref
       auto refine_from = [&](const Plane& start, Plane& refined) {
         const PlaneRefinement pr = refine_plane_photometric(
             lg, rg, calib, lq.quad.corners_px, PlaneInLeft{start.normal, start.offset_mm},
-            photo_options, left_rays.get());
+            photo_options, left_rays.get(), OutlineBlur{lq.edge_blur_px, right_blur});
         if (!pr.ok) return false;
         Plane p;
         p.normal = pr.plane.normal;

@@ -133,3 +133,40 @@ TEST_CASE("plane helpers: point-normal construction and ray intersection agree")
       labelpose::intersect_ray(plane, cv::Point2d(point[0] / point[2], point[1] / point[2]), hit));
   CHECK(cv::norm(hit - point) < 1e-9);
 }
+
+TEST_CASE("photometric refiner takes the outline blur it is given instead of fitting it again") {
+  refine_test::LabelSceneSpec spec;
+  spec.seed = 2;
+  spec.tilt_deg = 15;
+  const auto scene = refine_test::render_label_scene(spec);
+  const auto initial = perturbed_plane(scene, 20, 5);
+  const auto fitted = labelpose::refine_plane_photometric(scene.left, scene.right, scene.calib,
+                                                          scene.corners_left_px, initial, {});
+  REQUIRE(fitted.ok);
+  REQUIRE(fitted.blur_left_px > 0);
+  REQUIRE(fitted.blur_right_px > 0);
+
+  // The blurs it fitted itself, handed over: the same refinement.
+  const auto same = labelpose::refine_plane_photometric(
+      scene.left, scene.right, scene.calib, scene.corners_left_px, initial, {}, nullptr,
+      labelpose::OutlineBlur{fitted.blur_left_px, fitted.blur_right_px});
+  REQUIRE(same.ok);
+  CHECK(same.plane.normal == fitted.plane.normal);
+  CHECK(same.plane.distance_mm == fitted.plane.distance_mm);
+
+  // Other blurs are used as given (the right camera far blurrier: the left patch is blurred
+  // to match, and the alignment ends elsewhere).
+  const auto given = labelpose::refine_plane_photometric(scene.left, scene.right, scene.calib,
+                                                         scene.corners_left_px, initial, {},
+                                                         nullptr, labelpose::OutlineBlur{0.5, 2.5});
+  CHECK(given.blur_left_px == 0.5);
+  CHECK(given.blur_right_px == 2.5);
+  CHECK(given.plane.distance_mm != fitted.plane.distance_mm);
+
+  // Only one of the two known: both are fitted, as without.
+  const auto half = labelpose::refine_plane_photometric(scene.left, scene.right, scene.calib,
+                                                        scene.corners_left_px, initial, {}, nullptr,
+                                                        labelpose::OutlineBlur{0.5, 0});
+  CHECK(half.blur_left_px == fitted.blur_left_px);
+  CHECK(half.plane.distance_mm == fitted.plane.distance_mm);
+}
