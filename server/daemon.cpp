@@ -122,11 +122,11 @@ void warm_pipeline(const DaemonSettings& s, int recipe, std::map<int, Pipeline>&
     const auto t0 = std::chrono::steady_clock::now();
     const PipelineResult r = created->run(left, right);
     spdlog::info(
-        "pipeline for recipe {}: warmed up in {:.0f} ms ({} of 1 label found in the "
+        "pipeline for recipe {}: warmed up in {:.0f} ms ({} of {} labels found in the "
         "warm-up pair)",
         recipe,
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count(),
-        r.labels.size());
+        r.labels.size(), kWarmUpLabels);
   }
   pipelines.emplace(recipe, std::move(*created));
 }

@@ -285,7 +285,7 @@ TEST_CASE("warm-up: the active recipe's pipeline runs once before READY, after R
   const auto warm0 = log.find("pipeline for recipe 0: warmed up");
   REQUIRE(warm0 != std::string::npos);
   CHECK(warm0 < log.find("info ready"));
-  CHECK(log.find("(1 of 1 label found", warm0) != std::string::npos);
+  CHECK(log.find("(4 of 4 labels found", warm0) != std::string::npos);
   CHECK(daemon.count_log("warmed up") == 1);
 
   // Recipe 5 is warmed up once selected, while the daemon is idle, and serves.

@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: Apache-2.0
-// The warm-up pair: the pipeline finds its one label, so a daemon's warm-up runs every stage.
+// The warm-up pair: the pipeline finds its four labels, so a daemon's warm-up runs every stage.
 #include <catch2/catch.hpp>
 
 #include "pipeline/pipeline.hpp"
@@ -9,8 +9,12 @@
 using namespace labelpose;
 using namespace labelpose::testing;
 
-TEST_CASE("warm-up pair: one label the pipeline finds, in both geometries", "[pipeline]") {
-  for (const RigGeometry& rig : {RigGeometry::paper(), RigGeometry::close()}) {
+TEST_CASE("warm-up pair: four labels the pipeline finds, in both geometries and a wide lens",
+          "[pipeline]") {
+  RigGeometry wide = RigGeometry::paper();
+  wide.k1 = -0.28;
+  wide.k2 = 0.11;
+  for (const RigGeometry& rig : {RigGeometry::paper(), RigGeometry::close(), wide}) {
     const StereoCalibration calib = rig.calibration();
     const auto [left, right] = warm_up_pair(calib);
     REQUIRE(left.size() == cv::Size(calib.image_width, calib.image_height));
@@ -18,9 +22,9 @@ TEST_CASE("warm-up pair: one label the pipeline finds, in both geometries", "[pi
     auto pipeline = Pipeline::create(calib, PipelineOptions{});
     REQUIRE(pipeline.ok());
     const PipelineResult r = pipeline->run(left, right);
-    INFO("baseline " << calib.baseline_mm() << " mm: " << r.message);
+    INFO("baseline " << calib.baseline_mm() << " mm, k1 " << rig.k1 << ": " << r.message);
     REQUIRE(r.ok);
-    CHECK(r.labels.size() == 1);
+    CHECK(r.labels.size() == kWarmUpLabels);
   }
 }
 
