@@ -113,11 +113,15 @@ Result<Pipeline> make_pipeline(const DaemonSettings& s, int recipe) {
 // the PLC's first request after a start, a reload or a recipe change does not pay for the first
 // run's allocations and lazily built tables (about 70 ms on the sample rig: 99 ms cold, 30 ms
 // warm). Nothing when it cannot be built: the request that needs it reports why.
-void warm_pipeline(const DaemonSettings& s, int recipe, std::map<int, Pipeline>& pipelines) {
+// `pair`: the warm-up pair of s's calibration, made here on first use and kept by the caller
+// until the settings change (about 0.1 s to render).
+void warm_pipeline(const DaemonSettings& s, int recipe, std::pair<cv::Mat, cv::Mat>& pair,
+                   std::map<int, Pipeline>& pipelines) {
   if (pipelines.count(recipe) > 0) return;
   auto created = make_pipeline(s, recipe);
   if (!created) return;
-  const auto [left, right] = warm_up_pair(s.calibration);
+  if (pair.first.empty()) pair = warm_up_pair(s.calibration);
+  const auto& [left, right] = pair;
   if (!left.empty()) {
     const auto t0 = std::chrono::steady_clock::now();
     const PipelineResult r = created->run(left, right);
@@ -221,9 +225,12 @@ Status Daemon::start(const config::DaemonConfig& config, const std::string& conf
       std::thread([this, src = std::move(source)]() mutable { camera_loop(std::move(src)); });
   // Warm before READY=1: a PLC that waits for the service to be up gets a warm first cycle.
   std::map<int, Pipeline> pipelines;
-  warm_pipeline(*settings_, 0, pipelines);
+  std::pair<cv::Mat, cv::Mat> warm_pair;
+  warm_pipeline(*settings_, 0, warm_pair, pipelines);
   worker_thread_ =
-      std::thread([this, p = std::move(pipelines)]() mutable { worker_loop(std::move(p)); });
+      std::thread([this, p = std::move(pipelines), w = std::move(warm_pair)]() mutable {
+        worker_loop(std::move(p), std::move(w));
+      });
   started_ = true;
 
   sd_notifyf(0, "READY=1\nSTATUS=serving Modbus on %s:%d\nMAINPID=%d", config.modbus.listen.c_str(),
@@ -506,7 +513,7 @@ void Daemon::camera_loop(std::unique_ptr<drivers::StereoSource> source) {
   source->close();
 }
 
-void Daemon::worker_loop(std::map<int, Pipeline> pipelines) {
+void Daemon::worker_loop(std::map<int, Pipeline> pipelines, std::pair<cv::Mat, cv::Mat> warm_pair) {
   // Per recipe, built with the current settings: the active recipe's while idle (warmed up),
   // any other on first use.
   std::uint64_t generation = settings_generation_.load();
@@ -535,12 +542,13 @@ void Daemon::worker_loop(std::map<int, Pipeline> pipelines) {
       generation = g;
       s = settings();
       pipelines.clear();
+      warm_pair = {};  // the calibration may have changed
       apply_outputs();
     }
     if (!job) {
       if (stopping_) break;
       // Idle: a reload or a SELECT since the last request leaves the active recipe cold.
-      warm_pipeline(*s, active_recipe_.load(), pipelines);
+      warm_pipeline(*s, active_recipe_.load(), warm_pair, pipelines);
       continue;
     }
 

@@ -13,6 +13,7 @@
 #include <optional>
 #include <string>
 #include <thread>
+#include <utility>
 #include <vector>
 
 #include "config/daemon_config.hpp"
@@ -128,7 +129,7 @@ class Daemon final : public protocol::PlcHandler {
  private:
   void camera_loop(std::unique_ptr<drivers::StereoSource> source);
   /// `pipelines`: per recipe, those already built (and warmed up) before the thread started.
-  void worker_loop(std::map<int, Pipeline> pipelines);
+  void worker_loop(std::map<int, Pipeline> pipelines, std::pair<cv::Mat, cv::Mat> warm_pair);
   [[nodiscard]] std::shared_ptr<const DaemonSettings> settings() const;
 
   mutable std::mutex settings_mutex_;
