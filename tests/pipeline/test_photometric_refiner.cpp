@@ -140,33 +140,30 @@ TEST_CASE("photometric refiner takes the outline blur it is given instead of fit
   spec.tilt_deg = 15;
   const auto scene = refine_test::render_label_scene(spec);
   const auto initial = perturbed_plane(scene, 20, 5);
-  const auto fitted = labelpose::refine_plane_photometric(scene.left, scene.right, scene.calib,
-                                                          scene.corners_left_px, initial, {});
+  auto refine = [&](labelpose::OutlineBlur blur) {
+    return labelpose::refine_plane_photometric(scene.left, scene.right, scene.calib,
+                                               scene.corners_left_px, initial, {}, nullptr, blur);
+  };
+  const auto fitted = refine({});  // none known: it fits them
   REQUIRE(fitted.ok);
   REQUIRE(fitted.blur_left_px > 0);
   REQUIRE(fitted.blur_right_px > 0);
 
   // The blurs it fitted itself, handed over: the same refinement.
-  const auto same = labelpose::refine_plane_photometric(
-      scene.left, scene.right, scene.calib, scene.corners_left_px, initial, {}, nullptr,
-      labelpose::OutlineBlur{fitted.blur_left_px, fitted.blur_right_px});
+  const auto same = refine({fitted.blur_left_px, fitted.blur_right_px});
   REQUIRE(same.ok);
   CHECK(same.plane.normal == fitted.plane.normal);
   CHECK(same.plane.distance_mm == fitted.plane.distance_mm);
 
   // Other blurs are used as given (the right camera far blurrier: the left patch is blurred
   // to match, and the alignment ends elsewhere).
-  const auto given = labelpose::refine_plane_photometric(scene.left, scene.right, scene.calib,
-                                                         scene.corners_left_px, initial, {},
-                                                         nullptr, labelpose::OutlineBlur{0.5, 2.5});
+  const auto given = refine({0.5, 2.5});
   CHECK(given.blur_left_px == 0.5);
   CHECK(given.blur_right_px == 2.5);
   CHECK(given.plane.distance_mm != fitted.plane.distance_mm);
 
   // Only one of the two known: both are fitted, as without.
-  const auto half = labelpose::refine_plane_photometric(scene.left, scene.right, scene.calib,
-                                                        scene.corners_left_px, initial, {}, nullptr,
-                                                        labelpose::OutlineBlur{0.5, 0});
+  const auto half = refine({0.5, 0});
   CHECK(half.blur_left_px == fitted.blur_left_px);
   CHECK(half.plane.distance_mm == fitted.plane.distance_mm);
 }
