@@ -48,7 +48,7 @@ struct LensDistortion {
 /// bends strongly. With k1 = -0.28 (a wide lens) its default 5 iterations leave up to 0.39 px at
 /// the image corners, and even 30 iterations to 1e-10 (precise_undistort_criteria) leave 5e-6 px
 /// at k1 = -0.4, at about 175 ns a point. Newton's method with the model's Jacobian reaches the
-/// rounding limit (about 1e-15) in four to six steps, several times faster. A point where it does
+/// rounding limit (about 1e-15) in two to five steps, several times faster. A point where it does
 /// not converge, and every point of a model with thin-prism or tilt terms, is left to
 /// cv::undistortPoints with precise_undistort_criteria().
 void undistort_points_precise(const std::vector<cv::Point2d>& px, const cv::Matx33d& M,
