@@ -204,6 +204,7 @@ struct MethodStats {
   int fp_nearly_visible = 0;
   int wrong_size = 0;  // true positives of another outline (other_outline())
   std::vector<double> centroid, distance, normal, in_plane;
+  std::vector<double> centroid_own;  // of the true positives with their label's own outline
   std::vector<double> t_detect, t_match, t_reconstruct, t_refine, t_total;
   // CPU time of the whole process during run() (all threads): unlike wall time it hardly
   // depends on what else the machine runs, so it compares builds on a shared machine.
@@ -458,6 +459,7 @@ int main(int argc, char** argv) {
           st.normal.push_back(e.normal_deg);
           st.in_plane.push_back(e.in_plane_deg);
           st.wrong_size += other_outline(e) ? 1 : 0;
+          if (!other_outline(e)) st.centroid_own.push_back(e.centroid_mm);
         }
         st.t_detect.push_back(res.timing.detect_ms);
         st.t_match.push_back(res.timing.match_ms);
@@ -521,6 +523,11 @@ int main(int argc, char** argv) {
     row(
         "centroid error mean (mm)", [&](const MethodStats& s) { return fmt(mean(s.centroid), 3); },
         "");
+    // A box's outline counts as its label found, but its centre is the box's: how much of the
+    // mean above that is.
+    row(
+        "centroid error mean, the label's own outline (mm)",
+        [&](const MethodStats& s) { return fmt(mean(s.centroid_own), 3); }, "");
     row(
         "centroid error median (mm)",
         [&](const MethodStats& s) { return fmt(median(s.centroid), 3); }, "");
