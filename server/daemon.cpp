@@ -111,8 +111,9 @@ Result<Pipeline> make_pipeline(const DaemonSettings& s, int recipe) {
 
 // Builds the pipeline of `recipe` and runs it once on a pair made from the calibration, so that
 // the PLC's first request after a start, a reload or a recipe change does not pay for the first
-// run's allocations and lazily built tables (about 70 ms on the sample rig: 99 ms cold, 30 ms
-// warm). Nothing when it cannot be built: the request that needs it reports why.
+// run's allocations and lazily built tables (about 70 ms on the sample rig: the warm-up pair's
+// first run takes 110 ms, the next 40 ms). Nothing when it cannot be built: the request that
+// needs it reports why.
 // `pair`: the warm-up pair of s's calibration, made here on first use and kept by the caller
 // until the settings change (about 0.1 s to render).
 void warm_pipeline(const DaemonSettings& s, int recipe, std::pair<cv::Mat, cv::Mat>& pair,
