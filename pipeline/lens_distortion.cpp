@@ -43,8 +43,8 @@ constexpr int kMaxNewtonSteps = 12;
 // model's curvature over its slope (of order 1 for any lens): at the rounding limit.
 constexpr double kLastStep = 1e-8;
 
-// Newton's method for the (x, y) that `d` distorts onto (xd, yd), starting from one fixed-point
-// step. False where it does not converge within kMaxNewtonSteps, or leaves the region where the
+// Newton's method for the (x, y) that `d` distorts onto (xd, yd), starting from (xd, yd) itself.
+// False where it does not converge within kMaxNewtonSteps, or leaves the region where the
 // model is one-to-one (its Jacobian's determinant not positive).
 bool invert(const LensDistortion& d, double xd, double yd, double& x, double& y) {
   x = xd;
@@ -71,31 +71,28 @@ void undistort_points_precise(const std::vector<cv::Point2d>& px, const cv::Matx
   out.resize(px.size());
   if (px.empty()) return;
   const auto model = LensDistortion::from(dist, "distortion");
+  if (!model) {
+    cv::undistortPoints(px, out, M, dist, cv::noArray(), cv::noArray(),
+                        precise_undistort_criteria());
+    return;
+  }
+  // As cv::undistortPoints: fx, fy, cx, cy of M (calibrations from OpenCV have no skew).
+  const double fx = M(0, 0), fy = M(1, 1), cx = M(0, 2), cy = M(1, 2);
   std::vector<cv::Point2d> rest;
   std::vector<size_t> rest_index;
-  if (!model) {
-    rest = px;
-  } else {
-    // As cv::undistortPoints: fx, fy, cx, cy of M (calibrations from OpenCV have no skew).
-    const double fx = M(0, 0), fy = M(1, 1), cx = M(0, 2), cy = M(1, 2);
-    for (size_t i = 0; i < px.size(); ++i) {
-      double x = 0, y = 0;
-      if (invert(*model, (px[i].x - cx) / fx, (px[i].y - cy) / fy, x, y)) {
-        out[i] = cv::Point2d(x, y);
-      } else {
-        rest.push_back(px[i]);
-        rest_index.push_back(i);
-      }
+  for (size_t i = 0; i < px.size(); ++i) {
+    double x = 0, y = 0;
+    if (invert(*model, (px[i].x - cx) / fx, (px[i].y - cy) / fy, x, y)) {
+      out[i] = cv::Point2d(x, y);
+    } else {
+      rest.push_back(px[i]);
+      rest_index.push_back(i);
     }
   }
   if (rest.empty()) return;
   std::vector<cv::Point2d> norm;
   cv::undistortPoints(rest, norm, M, dist, cv::noArray(), cv::noArray(),
                       precise_undistort_criteria());
-  if (!model) {
-    out = norm;
-    return;
-  }
   for (size_t k = 0; k < rest.size(); ++k) out[rest_index[k]] = norm[k];
 }
 

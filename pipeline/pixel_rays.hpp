@@ -13,7 +13,7 @@ namespace labelpose {
 
 /// The normalised coordinates (x/z, y/z) of the rays through the integer pixels of one camera,
 /// from undistort_points_precise(). The photometric refiner needs them for every pixel of every
-/// label at every frame (about 30 ns a pixel, 175 ns in cv::undistortPoints); the pixels are
+/// label at every frame (60-80 ns a pixel, 170-400 ns in cv::undistortPoints); the pixels are
 /// the same each frame, so they are computed a 32x32 tile at a time on first use and kept
 /// (16 bytes a pixel). The table is left unwritten until its tile is filled, so that only the
 /// pages of tiles in use are ever touched: zeroing all 19.7 MB of a 1280x960 camera's (4 800
