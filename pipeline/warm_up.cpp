@@ -11,7 +11,7 @@
 #include <opencv2/imgproc.hpp>
 #include <vector>
 
-#include "pipeline/pixel_rays.hpp"
+#include "pipeline/lens_distortion.hpp"
 
 namespace labelpose {
 namespace {
@@ -105,15 +105,16 @@ cv::Mat render(const StereoCalibration& c, bool right, const std::vector<Box>& b
   cv::Mat rvec;
   cv::Rodrigues(cv::Mat(Rc), rvec);
   cv::projectPoints(outline, rvec, cv::Mat(Tc), cv::Mat(M), D, img);
-  // Each box's bounds in this image (a pixel is cast only against the boxes it may show).
+  // Each box's bounds in this image (a pixel is cast only against the boxes it may show), and
+  // all of them.
   std::vector<cv::Rect2d> box_bounds;
+  cv::Rect2d bound;
   for (size_t i = 0; i < boxes.size(); ++i) {
     cv::Rect2d b;
     for (size_t k = 0; k < 4; ++k) b |= cv::Rect2d(img[4 * i + k], cv::Size2d(1, 1));
+    bound |= b;
     box_bounds.emplace_back(b.x - 2, b.y - 2, b.width + 4, b.height + 4);
   }
-  cv::Rect2d bound(img.front(), img.front());
-  for (const auto& p : img) bound |= cv::Rect2d(p, cv::Size2d(1, 1));
   const cv::Rect roi =
       cv::Rect(cv::Point(static_cast<int>(bound.x) - 8, static_cast<int>(bound.y) - 8),
                cv::Point(static_cast<int>(bound.br().x) + 9, static_cast<int>(bound.br().y) + 9)) &
