@@ -585,6 +585,17 @@ bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const Ref
     // feature plane into the other image and look for it there with the edge refiner; keep
     // whichever pairing becomes consistent. The full search band first (a box's outline is far
     // from its label's), then the narrow band (another edge close by pulls a full-band fit).
+    // An outline found again replaces the one it was found for: corners, rays and edge blur.
+    auto take_right = [&](const QuadRefinement& q) {
+      right_px = q.corners_px;
+      right_norm = q.corners_normalised;
+      right_blur = q.edge_blur_px;
+    };
+    auto take_left = [&](const QuadRefinement& q) {
+      lq.quad.corners_px = q.corners_px;
+      lq.normalised = q.corners_normalised;
+      lq.edge_blur_px = q.edge_blur_px;
+    };
     auto mend_inconsistent = [&]() {
       if (count_bad(lq.normalised, right_norm) < 2 || !o.refine.edges) return;
       const std::array<const EdgeRefinerOptions*, 2> bands{&edge_options, &narrow};
@@ -592,15 +603,11 @@ bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const Ref
         QuadRefinement q;
         bool on_lines = false;
         if (refind(true, lq.normalised, *band, q, on_lines) && on_lines) {
-          right_px = q.corners_px;
-          right_norm = q.corners_normalised;
-          right_blur = q.edge_blur_px;
+          take_right(q);
           return;
         }
         if (refind(false, right_norm, *band, q, on_lines) && on_lines) {
-          lq.quad.corners_px = q.corners_px;
-          lq.normalised = q.corners_normalised;
-          lq.edge_blur_px = q.edge_blur_px;
+          take_left(q);
           lq.quad.cut_corner = rq.quad.cut_corner;
           return;
         }
@@ -629,16 +636,12 @@ bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const Ref
       if (right_weak_any) {
         if (!refind(true, lq.normalised, narrow, q, on_lines))
           return reject("its right outline, found again from the left, is not whole");
-        right_px = q.corners_px;
-        right_norm = q.corners_normalised;
-        right_blur = q.edge_blur_px;
+        take_right(q);
       }
       if (left_weak) {
         if (!refind(false, right_norm, narrow, q, on_lines))
           return reject("its left outline, found again from the right, is not whole");
-        lq.quad.corners_px = q.corners_px;
-        lq.normalised = q.corners_normalised;
-        lq.edge_blur_px = q.edge_blur_px;
+        take_left(q);
       }
       // A side found again can move a corner off its epipolar line (the other image's outline
       // off by a pixel there too): mended as above.
