@@ -458,8 +458,9 @@ int main(int argc, char** argv) {
           st.distance.push_back(e.distance_mm);
           st.normal.push_back(e.normal_deg);
           st.in_plane.push_back(e.in_plane_deg);
-          st.wrong_size += other_outline(e) ? 1 : 0;
-          if (!other_outline(e)) st.centroid_own.push_back(e.centroid_mm);
+          const bool other = other_outline(e);
+          st.wrong_size += other ? 1 : 0;
+          if (!other) st.centroid_own.push_back(e.centroid_mm);
         }
         st.t_detect.push_back(res.timing.detect_ms);
         st.t_match.push_back(res.timing.match_ms);
