@@ -6,6 +6,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
+#include <array>
 #include <cctype>
 #include <charconv>
 #include <cmath>
@@ -187,14 +188,18 @@ Result<StorageFile> StorageFile::parse(std::string_view text, const std::string&
 Result<StorageFile> StorageFile::load(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) return Error{path + ": cannot read"};
+  // Read in pieces: a buffer of the largest size allowed would be written (and its pages
+  // faulted in) for a file of a few kilobytes, 1.5 ms of a one-shot `labelpose detect`.
   std::string text;
-  text.resize(kMaxFileBytes + 1);
-  in.read(text.data(), static_cast<std::streamsize>(text.size()));
-  if (in.bad()) return Error{path + ": cannot read"};
-  if (static_cast<std::size_t>(in.gcount()) > kMaxFileBytes) {
-    return Error{path + ": larger than 1 MiB; not a calibration file"};
+  std::array<char, 64 * 1024> piece;
+  while (in) {
+    in.read(piece.data(), static_cast<std::streamsize>(piece.size()));
+    text.append(piece.data(), static_cast<std::size_t>(in.gcount()));
+    if (text.size() > kMaxFileBytes) {
+      return Error{path + ": larger than 1 MiB; not a calibration file"};
+    }
   }
-  text.resize(static_cast<std::size_t>(in.gcount()));
+  if (in.bad()) return Error{path + ": cannot read"};
   return parse(text, path);
 }
 

@@ -196,3 +196,24 @@ TEST_CASE("every calibration input that once crashed the loaders is refused clea
     CHECK_FALSE(labelpose::load_robot_from_cam(path).ok());
   }
 }
+
+TEST_CASE("a calibration file is read whole up to 1 MiB, and refused beyond it", "[pipeline]") {
+  const auto path = std::filesystem::temp_directory_path() / "labelpose_long_calib.yaml";
+  // A technician's notes above the matrices: more than one read's worth of text before them.
+  const std::string note = "# mounted on cell 4, re-checked after the bracket was replaced\n";
+  std::string notes;
+  while (notes.size() < 200 * 1024) notes += note;
+  const std::string calibration = calibration_with("", "", "");
+  const std::string body = calibration.substr(calibration.find("---\n") + 4);
+  std::ofstream(path) << "%YAML:1.0\n---\n" << notes << body;
+  const auto long_file = labelpose::load_stereo_calibration(path.string());
+  REQUIRE(long_file.ok());
+  CHECK(long_file->T[0] == -100.0);
+
+  while (notes.size() <= 1024 * 1024) notes += note;
+  std::ofstream(path) << "%YAML:1.0\n---\n" << notes << body;
+  const auto too_long = labelpose::load_stereo_calibration(path.string());
+  REQUIRE_FALSE(too_long.ok());
+  CHECK(too_long.error() == path.string() + ": larger than 1 MiB; not a calibration file");
+  std::filesystem::remove(path);
+}
