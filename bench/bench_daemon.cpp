@@ -5,9 +5,11 @@
 // libmodbus as a PLC does (FC16 to 0..2, poll done_id every `--poll-ms`, FC3 of the block) and
 // prints median / p90 / p99 / max of trigger → done_id (PLC side) and of the daemon's own
 // cycle_ms register, then VmRSS / VmHWM of the daemon. Prints figures; asserts nothing.
-//   bench_daemon [--requests N] [--scene labels|empty] [--poll-ms MS]
+//   bench_daemon [--requests N] [--scene labels|empty|bin] [--poll-ms MS]
 // `labels`: three labels at 1.3–1.6 m (the pipeline's time dominates). `empty`: a scene without
-// labels (NO_LABEL), which leaves the daemon's and the protocol's own overhead.
+// labels (NO_LABEL), which leaves the daemon's and the protocol's own overhead. `bin`: eight
+// bench_pipeline scenes at the paper geometry (about 14 labels each), one after the other as a
+// cell's frames differ from pick to pick.
 #include <modbus.h>
 #include <poll.h>
 #include <signal.h>
@@ -67,6 +69,11 @@ int main(int argc, char** argv) {
       poll_ms = std::atoi(argv[i + 1]);
   }
 
+  if (scene_kind != "labels" && scene_kind != "empty" && scene_kind != "bin") {
+    std::fprintf(stderr, "bench_daemon: --scene '%s' is not labels, empty or bin\n",
+                 scene_kind.c_str());
+    return 2;
+  }
   char templ[] = "/tmp/labelpose-bench-daemon-XXXXXX";
   const std::string dir = mkdtemp(templ);
   const auto rig = labelpose::testing::RigGeometry::paper();
@@ -76,11 +83,22 @@ int main(int argc, char** argv) {
              {{30, 60, 1500}, {-0.05, 0.12, -1}, -30, 130, 80, -1},
              {{260, -40, 1450}, {0.0, -0.08, -1}, 60, 95, 65, -1}};
   }
-  const auto scene = labelpose::testing::render_scene(rig, {}, specs, 7);
-  fs::create_directories(dir + "/s/000");
-  cv::imwrite(dir + "/s/000/left.png", scene.left);
-  cv::imwrite(dir + "/s/000/right.png", scene.right);
-  (void)labelpose::save_stereo_calibration(scene.calib, dir + "/calib.yaml");
+  std::vector<labelpose::testing::Scene> scenes;
+  if (scene_kind == "bin") {
+    for (std::uint64_t k = 0; k < 8; ++k)
+      scenes.push_back(labelpose::testing::render_scene(rig, {}, 1000 + k));
+  } else {
+    scenes.push_back(labelpose::testing::render_scene(rig, {}, specs, 7));
+  }
+  std::size_t labels = 0;
+  for (std::size_t k = 0; k < scenes.size(); ++k) {
+    const std::string sub = "/s/00" + std::to_string(k);  // k < 10: sorted as rendered
+    fs::create_directories(dir + sub);
+    cv::imwrite(dir + sub + "/left.png", scenes[k].left);
+    cv::imwrite(dir + sub + "/right.png", scenes[k].right);
+    labels += scenes[k].labels.size();
+  }
+  (void)labelpose::save_stereo_calibration(scenes[0].calib, dir + "/calib.yaml");
   const std::string config = dir + "/bench.yaml";
   std::ofstream(config) << "calibration: " << dir << "/calib.yaml\n"
                         << "cameras: {driver: files, left: {glob: \"" << dir
@@ -123,9 +141,9 @@ int main(int argc, char** argv) {
     return 1;
   }
   std::printf(
-      "bench_daemon: labelposed pid %d on 127.0.0.1:%d, scene '%s' (%zu labels), %d "
+      "bench_daemon: labelposed pid %d on 127.0.0.1:%d, scene '%s' (%zu pairs, %zu labels), %d "
       "requests, poll every %d ms\n",
-      static_cast<int>(pid), port, scene_kind.c_str(), specs.size(), requests, poll_ms);
+      static_cast<int>(pid), port, scene_kind.c_str(), scenes.size(), labels, requests, poll_ms);
   std::printf("RSS after start: %s kB\n", proc_status(pid, "VmRSS").c_str());
 
   modbus_t* ctx = modbus_new_tcp("127.0.0.1", port);
