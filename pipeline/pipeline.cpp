@@ -303,7 +303,10 @@ std::vector<RefinedQuad> Pipeline::Impl::refine(const cv::Mat& gray, const Label
     bool have_normalised = false;
     if (fast && options.refine.edges) {
       const QuadRefinement q = refine_quad_edges(gray, r.quad.corners_px, M, D, edge_options);
-      if (q.ok) {
+      int fitted_weak = 0;
+      for (int k = 0; k < 4 && q.ok; ++k)
+        fitted_weak += !side_at_cut(k, r.quad.cut_index) && q.edge_support[k] < kMinSideSupport;
+      if (q.ok && fitted_weak <= kMaxWeakSidesPerImage) {
         r.quad.corners_px = q.corners_px;
         r.normalised = q.corners_normalised;
         have_normalised = true;
@@ -313,6 +316,11 @@ std::vector<RefinedQuad> Pipeline::Impl::refine(const cv::Mat& gray, const Label
       } else {
         // A disc in a dark square of print, a label's piece, a box's outline 10-20 px off the
         // label's: until 21 Dec 2026 such an outline went on with no weak side, as a whole one.
+        // A fit with more weak sides than an occluder's corner makes is no better: a label hardly
+        // brighter than its box shows three or four. Until 22 Dec 2026 such an outline was
+        // dropped. Where the other image showed only the label's box, that box's outline was
+        // then found again in this image, where no outline stood any more, and reported for the
+        // label: 9-12 mm off on bench seeds 2 and 6.
         refine_corners_subpix(gray, r.quad, options.detection.corner_window_px);
         r.edges_fitted = false;
         r.edge_support = {0, 0, 0, 0};
@@ -331,9 +339,7 @@ std::vector<RefinedQuad> Pipeline::Impl::refine(const cv::Mat& gray, const Label
     }
     r.quad.centroid_px = cv::Point2d(0, 0);
     for (const auto& p : r.quad.corners_px) r.quad.centroid_px += 0.25 * p;
-    const auto weak = std::count(r.weak_side.begin(), r.weak_side.end(), true);
-    r.ok = (!r.edges_fitted || weak <= kMaxWeakSidesPerImage) &&
-           quad_inside(r.quad.corners_px, gray.size(), options.detection.border_margin_px);
+    r.ok = quad_inside(r.quad.corners_px, gray.size(), options.detection.border_margin_px);
   });
   return out;
 }
@@ -849,7 +855,8 @@ PipelineResult Pipeline::Impl::run(const cv::Mat& left_in, const cv::Mat& right_
     if (q.ok) {
       lq.push_back(std::move(q));
     } else {
-      res.dropped.push_back({q.quad.centroid_px, "its outline did not refine to four edges"});
+      res.dropped.push_back({q.quad.centroid_px,
+                             "its outline refined to within border_margin_px of the image border"});
     }
   }
   for (auto& q : rq_all) {

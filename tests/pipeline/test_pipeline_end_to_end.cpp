@@ -273,3 +273,26 @@ TEST_CASE("pipeline: an outline without four straight edges in either image is n
           "[pipeline][end_to_end]") {
   check_bench_label_not_reported(RigGeometry::close(), 7011, 0);
 }
+
+// Bench scenes 4 of seeds 2 and 6 (paper geometry): labels 19 and 1, 33 x 30 and 30 x 32 px,
+// paper hardly brighter than their boxes. The edge refiner leaves three of their sides weak in
+// the left image, and their boxes alone are found in the right. The outline was dropped, and
+// the box's outline, found again in the left image where nothing else stood, was reported for
+// the label: 9 and 12 mm off, 117 x 104 and 121 x 106 mm for 72 x 49 and 85 x 53. No label of
+// its box's size may be reported there now.
+TEST_CASE("pipeline: a label hardly brighter than its box is not reported as its box",
+          "[pipeline][end_to_end]") {
+  const std::pair<std::uint64_t, size_t> cases[] = {{2004, 19}, {6004, 1}};
+  for (const auto& [scene_seed, label] : cases) {
+    TruthLabel truth;
+    const PipelineResult r = run_bench_scene(RigGeometry::paper(), scene_seed, label, true, truth);
+    for (const auto& l : r.labels) {
+      if (cv::norm(l.centroid_mm - truth.pose.centroid_mm) > 0.5 * truth.pose.long_side_mm)
+        continue;
+      INFO("scene " << scene_seed << ": reported " << l.long_side_mm << " x " << l.short_side_mm
+                    << " mm for " << truth.pose.long_side_mm << " x " << truth.pose.short_side_mm);
+      CHECK(l.long_side_mm < 1.25 * truth.pose.long_side_mm);
+      CHECK(l.short_side_mm < 1.25 * truth.pose.short_side_mm);
+    }
+  }
+}
