@@ -141,9 +141,10 @@ int main(int argc, char** argv) {
     return 1;
   }
   std::printf(
-      "bench_daemon: labelposed pid %d on 127.0.0.1:%d, scene '%s' (%zu pairs, %zu labels), %d "
+      "bench_daemon: labelposed pid %d on 127.0.0.1:%d, scene '%s' (%zu pair%s, %zu labels), %d "
       "requests, poll every %d ms\n",
-      static_cast<int>(pid), port, scene_kind.c_str(), scenes.size(), labels, requests, poll_ms);
+      static_cast<int>(pid), port, scene_kind.c_str(), scenes.size(), scenes.size() == 1 ? "" : "s",
+      labels, requests, poll_ms);
   std::printf("RSS after start: %s kB\n", proc_status(pid, "VmRSS").c_str());
 
   modbus_t* ctx = modbus_new_tcp("127.0.0.1", port);
