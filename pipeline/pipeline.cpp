@@ -66,10 +66,11 @@ struct RefinedQuad {
   bool ok = false;
 };
 
-// Weak sides one image may show and still go on to matching. An occluding box's corner over a
+// Weak sides an outline's fit may leave and still be taken. An occluding box's corner over a
 // side weakens it; so do print next to the outline, the edge of the box close by, or a poor
 // start from the detector. reconstruct() tells them apart once the outlines are paired: it finds
 // the weak image's outline again from the other image's, and only an occluder keeps it weak.
+// A fit with more weak sides is set aside, and the outline goes on as one without a fit.
 constexpr int kMaxWeakSidesPerImage = 2;
 // Half width of the band the edge refiner searches when it starts from an outline carried over
 // from the other image through the plane (px): that start is within a fraction of a pixel.
