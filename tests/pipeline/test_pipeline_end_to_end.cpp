@@ -275,11 +275,11 @@ TEST_CASE("pipeline: an outline without four straight edges in either image is n
 }
 
 // Bench scenes 4 of seeds 2 and 6 (paper geometry): labels 19 and 1, 33 x 30 and 30 x 32 px,
-// paper hardly brighter than their boxes. The edge refiner leaves three of their sides weak in
-// the left image, and their boxes alone are found in the right. The outline was dropped, and
-// the box's outline, found again in the left image where nothing else stood, was reported for
-// the label: 9 and 12 mm off, 117 x 104 and 121 x 106 mm for 72 x 49 and 85 x 53. No label of
-// its box's size may be reported there now.
+// paper hardly brighter than their boxes. The edge refiner leaves three or four of their sides
+// weak in the left image, and the right image's nearest outlines are their boxes' (18-24 px off).
+// The outline was dropped, and the box's outline, found again in the left image where nothing else
+// stood, was reported for the label: 9 and 12 mm off, 117 x 104 and 121 x 106 mm for 72 x 49 and 85
+// x 53. No label of its box's size may be reported there now.
 TEST_CASE("pipeline: a label hardly brighter than its box is not reported as its box",
           "[pipeline][end_to_end]") {
   const std::pair<std::uint64_t, size_t> cases[] = {{2004, 19}, {6004, 1}};
