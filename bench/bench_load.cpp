@@ -17,7 +17,11 @@
 //    disagree with each other or with the scene of its frame_seq, or a done_id going backwards
 //  - any status other than OK / NO_LABEL / BAD_INDEX where the PLC expects one of them; BUSY,
 //    which a PLC that waits for done_id should never see, is counted and retried
-//  - any failed poller read; RSS growth after warm-up above --max-rss-growth (5 %)
+//  - any failed poller read; RSS growth after warm-up above --max-rss-growth (5 %): the peak of
+//    the second half of the run after warm-up against the peak of the first half, VmRSS read
+//    every second. One sample is no measure: RSS swings by about 10 MB within a LOCATE (the
+//    pipeline's working memory, taken and given back), so a sample between two requests and
+//    one inside a request differ by 7 % with nothing leaked. A leak raises the later peak.
 // Prints latency median/p99 (PLC side trigger -> done_id, and the cycle_ms register), VmRSS
 // every 10 s, and the `reliability-row:` line bench/reliability_report.sh collects.
 //   bench_load [--seconds N (600)] [--pollers N (64)] [--poll-hz F (10)] [--max-rss-growth PCT]
@@ -300,22 +304,24 @@ int main(int argc, char** argv) {
     threads.emplace_back(poller, daemon.port(), poll_hz, std::cref(stop), std::ref(ledger),
                          specs.size(), std::ref(totals));
 
-  // --- RSS every 10 s, on its own thread ---
+  // --- RSS every second (printed every 10 s), on its own thread ---
   std::vector<std::pair<double, long>> rss;  // (s since start, kB)
   std::mutex rss_mutex;
   const auto t_start = Clock::now();
   std::thread sampler([&] {
     auto next = t_start;
-    while (!stop) {
+    for (long n = 0; !stop; ++n) {
       const long kb = vm_rss_kb(pid);
       const double t = std::chrono::duration<double>(Clock::now() - t_start).count();
       {
         std::lock_guard lock(rss_mutex);
         rss.emplace_back(t, kb);
       }
-      std::printf("RSS at %4.0f s: %ld kB\n", t, kb);
-      std::fflush(stdout);
-      next += std::chrono::seconds(10);
+      if (n % 10 == 0) {
+        std::printf("RSS at %4.0f s: %ld kB\n", t, kb);
+        std::fflush(stdout);
+      }
+      next += std::chrono::seconds(1);
       while (!stop && Clock::now() < next)
         std::this_thread::sleep_for(std::chrono::milliseconds(100));
     }
@@ -469,15 +475,16 @@ int main(int argc, char** argv) {
   const auto exit_status = daemon.wait_exit(std::chrono::seconds(20));
 
   // --- figures ---
-  const double warmup_s = std::max(10.0, seconds / 10);
-  long rss_warm = -1, rss_max = 0;
+  const double warmup_s = std::min(std::max(10.0, seconds / 10), ran_s / 2);
+  const double half_s = (warmup_s + ran_s) / 2;
+  long rss_warm = 0, rss_late = rss_end, rss_max = rss_end;  // peaks of the two halves, overall
   for (const auto& [t, kb] : rss) {
-    if (rss_warm < 0 && t >= warmup_s - 0.5) rss_warm = kb;
+    if (t >= warmup_s && t < half_s) rss_warm = std::max(rss_warm, kb);
+    if (t >= half_s) rss_late = std::max(rss_late, kb);
     rss_max = std::max(rss_max, kb);
   }
-  if (rss_warm < 0 && !rss.empty()) rss_warm = rss.front().second;
   const double growth_pct =
-      rss_warm > 0 ? 100.0 * double(rss_end - rss_warm) / double(rss_warm) : 0;
+      rss_warm > 0 ? 100.0 * double(rss_late - rss_warm) / double(rss_warm) : 0;
   auto failures = ledger.failures();
   if (growth_pct >= max_rss_growth_pct) failures["rss growth"] += 1;
   if (!exit_status || *exit_status != 0) failures["daemon exit"] += 1;
@@ -500,9 +507,10 @@ int main(int argc, char** argv) {
   std::printf("cycle_ms register (ms): median %.0f  p99 %.0f\n", percentile(cycle_ms, 0.5),
               percentile(cycle_ms, 0.99));
   std::printf(
-      "RSS: %ld kB after warm-up (%.0f s), %ld kB at the end, max %ld kB: %+.2f %% (limit %.0f "
-      "%%)\n",
-      rss_warm, warmup_s, rss_end, rss_max, growth_pct, max_rss_growth_pct);
+      "RSS: peak %ld kB over %.0f-%.0f s (after warm-up), peak %ld kB over %.0f-%.0f s, %ld kB "
+      "at the end, max %ld kB: %+.2f %% (limit %.0f %%)\n",
+      rss_warm, warmup_s, half_s, rss_late, half_s, ran_s, rss_end, rss_max, growth_pct,
+      max_rss_growth_pct);
   std::printf("daemon exit after SIGTERM: %s\n",
               exit_status ? std::to_string(*exit_status).c_str() : "none within 20 s");
   for (const auto& [k, n] : failures) std::printf("FAILED: %s x %ld\n", k.c_str(), n);
@@ -514,7 +522,7 @@ int main(int argc, char** argv) {
       "%.1f ms p99 %.1f ms; RSS %.1f → %.1f MB (%+.1f %%)%s",
       failure_total == 0 ? "ok" : "**FAILED**", wrong_pairings, lost_total,
       percentile(locate_ms, 0.5), percentile(locate_ms, 0.99), percentile(select_ms, 0.5),
-      percentile(select_ms, 0.99), double(rss_warm) / 1024, double(rss_end) / 1024, growth_pct,
+      percentile(select_ms, 0.99), double(rss_warm) / 1024, double(rss_late) / 1024, growth_pct,
       busy > 0 ? (", " + std::to_string(busy) + " BUSY").c_str() : "");
   std::printf(
       "reliability-row: | load test (%.0f s) | %d status pollers (FC3 of 100..157) at %.0f Hz + 1 "
