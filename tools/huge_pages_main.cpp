@@ -11,11 +11,17 @@
 // one fault where 4 KB pages are 512. glibc's own switch for this (the glibc.malloc.hugetlb
 // tunable) is read from the environment before main() and so cannot be set by the program.
 //
-// Blocks of 4 MB or more, and only their 2 MB-aligned inside: the rest may share its pages with
+// Blocks of 4 MB or more: their 2 MB-aligned inside only, as the rest may share its pages with
 // other blocks. glibc serves blocks this large from their own mapping, untouched until used; where
 // it serves one from memory already in use, the advice changes nothing but may later let the kernel
-// merge pages. Where the kernel offers no huge pages, madvise fails and is ignored: the memory
-// is the same, only the faults differ.
+// merge pages. Blocks of 256 kB up to 4 MB (MSER's per-pixel index vectors at 1.2 MB, for one) have
+// no such inside or a small one: they get whole huge pages of their own, 2 MB-aligned and rounded
+// up to 2 MB. A 256 kB block then holds 2 MB of memory, 8 times its size; a program of this
+// command line's kind holds few such blocks at once (`labelpose detect`: peak RSS 80 -> 89 MB,
+// `labelpose calibrate` on OpenCV's 14 pairs unchanged), and one 2 MB fault costs less than the 64
+// faults of 4 kB that even the smallest of them takes (a touch test here: 112 us a huge page,
+// 8.5 us a small one). Where the kernel offers no huge pages,
+// madvise fails and is ignored: the memory is the same, only the faults differ.
 //
 // Not in sanitizer builds (tools/CMakeLists.txt): their runtimes bring their own operator new.
 // The file name ends in _main so that labelpose_module() leaves it out of the tools library:
@@ -30,8 +36,16 @@
 namespace {
 
 constexpr std::size_t kHugePage = std::size_t{2} << 20;
+constexpr std::size_t kWholePagesFrom = kHugePage / 8;  // 256 kB
 
 void* allocate(std::size_t n) {
+  if (n >= kWholePagesFrom && n < 2 * kHugePage) {
+    const std::size_t whole = (n + kHugePage - 1) & ~(kHugePage - 1);
+    void* a = std::aligned_alloc(kHugePage, whole);
+    if (a == nullptr) throw std::bad_alloc();
+    madvise(a, whole, MADV_HUGEPAGE);
+    return a;
+  }
   void* p = std::malloc(n == 0 ? 1 : n);
   if (p == nullptr) throw std::bad_alloc();
   if (n >= 2 * kHugePage) {
