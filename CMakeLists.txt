@@ -41,7 +41,7 @@ file(RELATIVE_PATH LABELPOSE_MODULE_FROM_SBINDIR ${CMAKE_INSTALL_FULL_SBINDIR}
 include(cmake/LabelposeWarnings.cmake)
 
 find_package(PkgConfig REQUIRED)
-find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs features2d calib3d)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs features2d calib3d video)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(spdlog REQUIRED)
 find_package(yaml-cpp REQUIRED)

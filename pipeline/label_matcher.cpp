@@ -9,6 +9,7 @@
 #include <map>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
+#include <opencv2/video/tracking.hpp>
 
 namespace labelpose {
 namespace {
@@ -55,10 +56,79 @@ cv::Rect label_box(const LabelQuad& q, int margin, cv::Size size) {
   return r & cv::Rect(0, 0, size.width, size.height);
 }
 
+// Undistorted pixel position of a label's centroid, for the epipolar band test.
+cv::Point2d centroid_undistorted(const LabelQuad& q, const cv::Matx33d& M, const cv::Mat& D) {
+  std::vector<cv::Point2d> in{q.centroid_px}, und;
+  cv::undistortPoints(in, und, M, D, cv::noArray(), M);
+  return und[0];
+}
+
+// Right centroid within `band` px of the left centroid's epipolar line.
+bool in_band(const cv::Matx33d& F, const cv::Point2d& l, const cv::Point2d& r, double band) {
+  const cv::Vec3d line = F * cv::Vec3d(l.x, l.y, 1);
+  return std::abs(line.dot(cv::Vec3d(r.x, r.y, 1))) / std::hypot(line[0], line[1]) <= band;
+}
+
+struct Vote {
+  int right = -1;
+  std::vector<FeatureMatch> matches;
+};
+
+// One-to-one pairing, strongest vote first; votes under min_matches are not counted.
+std::vector<LabelPair> pair_by_votes(std::vector<std::vector<Vote>>& votes, size_t nr,
+                                     int min_matches) {
+  struct Edge {
+    int l, r;
+    size_t n;
+  };
+  std::vector<Edge> edges;
+  for (size_t i = 0; i < votes.size(); ++i) {
+    for (const auto& v : votes[i]) {
+      if (static_cast<int>(v.matches.size()) >= min_matches)
+        edges.push_back({static_cast<int>(i), v.right, v.matches.size()});
+    }
+  }
+  std::sort(edges.begin(), edges.end(), [](const Edge& a, const Edge& b) { return a.n > b.n; });
+  std::vector<char> lused(votes.size(), 0), rused(nr, 0);
+  std::vector<LabelPair> pairs;
+  for (const auto& e : edges) {
+    if (lused[e.l] || rused[e.r]) continue;
+    lused[e.l] = rused[e.r] = 1;
+    LabelPair p;
+    p.left = e.l;
+    p.right = e.r;
+    for (auto& v : votes[e.l]) {
+      if (v.right == e.r) p.matches = std::move(v.matches);
+    }
+    pairs.push_back(std::move(p));
+  }
+  std::sort(pairs.begin(), pairs.end(),
+            [](const LabelPair& a, const LabelPair& b) { return a.left < b.left; });
+  return pairs;
+}
+
 constexpr double kSiftContrast = 0.04;
 constexpr double kMaskShrinkPx = 2.0;
 // Shorter side (px) a label crop is reduced to before SIFT when it is larger.
 constexpr double kFeatureShortSidePx = 48.0;
+// Tracking: the Lucas-Kanade window (px); the room both crops leave round the label's box, on
+// top of the window, for the search; how close a track back must come to its start; corners
+// tracked per label; the largest area ratio of two outlines tracked against each other.
+constexpr int kTrackWindowPx = 11;
+constexpr int kTrackSearchPx = 8;
+constexpr float kTrackBackPx = 0.5f;
+constexpr int kTrackPoints = 50;
+constexpr double kTrackAreaRatio = 1.5;
+
+double quad_area(const LabelQuad& q) {
+  double a = 0;
+  for (int k = 0; k < 4; ++k) {
+    const cv::Point2d& p = q.corners_px[k];
+    const cv::Point2d& n = q.corners_px[(k + 1) % 4];
+    a += p.x * n.y - n.x * p.y;
+  }
+  return 0.5 * std::abs(a);
+}
 
 }  // namespace
 
@@ -189,20 +259,10 @@ StereoMatches match_labels(const std::vector<LabelQuad>& left_quads,
   const cv::Matx33d F = calib.fundamental();
   const size_t nl = left_quads.size(), nr = right_quads.size();
 
-  // Undistorted centroids for the epipolar band test.
-  auto centroid_und = [](const LabelQuad& q, const cv::Matx33d& M, const cv::Mat& D) {
-    std::vector<cv::Point2d> in{q.centroid_px}, und;
-    cv::undistortPoints(in, und, M, D, cv::noArray(), M);
-    return und[0];
-  };
   std::vector<cv::Point2d> lc(nl), rc(nr);
-  for (size_t i = 0; i < nl; ++i) lc[i] = centroid_und(left_quads[i], calib.M1, calib.D1);
-  for (size_t j = 0; j < nr; ++j) rc[j] = centroid_und(right_quads[j], calib.M2, calib.D2);
+  for (size_t i = 0; i < nl; ++i) lc[i] = centroid_undistorted(left_quads[i], calib.M1, calib.D1);
+  for (size_t j = 0; j < nr; ++j) rc[j] = centroid_undistorted(right_quads[j], calib.M2, calib.D2);
 
-  struct Vote {
-    int right = -1;
-    std::vector<FeatureMatch> matches;
-  };
   std::vector<std::vector<Vote>> votes(nl);
   std::vector<int> cand_count(nl, 0), epi_rej(nl, 0);
 
@@ -213,12 +273,7 @@ StereoMatches match_labels(const std::vector<LabelQuad>& left_quads,
     std::vector<int> cands;
     for (size_t j = 0; j < nr; ++j) {
       if (right_features[j].keypoints.empty()) continue;
-      if (!all_candidates) {
-        const cv::Vec3d line = F * cv::Vec3d(lc[i].x, lc[i].y, 1);
-        const double d =
-            std::abs(line.dot(cv::Vec3d(rc[j].x, rc[j].y, 1))) / std::hypot(line[0], line[1]);
-        if (d > options.centroid_band_px) continue;
-      }
+      if (!all_candidates && !in_band(F, lc[i], rc[j], options.centroid_band_px)) continue;
       cands.push_back(static_cast<int>(j));
     }
     if (cands.empty()) return;
@@ -282,36 +337,159 @@ StereoMatches match_labels(const std::vector<LabelQuad>& left_quads,
     for (size_t i = 0; i < nl; ++i) match_one(i);
   }
 
-  // One-to-one pairing, strongest vote first.
-  struct Edge {
-    int l, r;
-    size_t n;
-  };
-  std::vector<Edge> edges;
   for (size_t i = 0; i < nl; ++i) {
     out.candidate_matches += cand_count[i];
     out.epipolar_rejected += epi_rej[i];
-    for (const auto& v : votes[i]) {
-      if (static_cast<int>(v.matches.size()) >= options.min_label_matches) {
-        edges.push_back({static_cast<int>(i), v.right, v.matches.size()});
+  }
+  out.pairs = pair_by_votes(votes, nr, options.min_label_matches);
+  out.time_ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  return out;
+}
+
+std::vector<int> band_candidates(const std::vector<LabelQuad>& left_quads,
+                                 const std::vector<LabelQuad>& right_quads,
+                                 const StereoCalibration& calib, const MatchingOptions& options) {
+  const cv::Matx33d F = calib.fundamental();
+  std::vector<cv::Point2d> lc;
+  for (const auto& q : left_quads) lc.push_back(centroid_undistorted(q, calib.M1, calib.D1));
+  std::vector<int> out;
+  for (size_t j = 0; j < right_quads.size(); ++j) {
+    const cv::Point2d rc = centroid_undistorted(right_quads[j], calib.M2, calib.D2);
+    for (const auto& l : lc) {
+      if (in_band(F, l, rc, options.centroid_band_px)) {
+        out.push_back(static_cast<int>(j));
+        break;
       }
     }
   }
-  std::sort(edges.begin(), edges.end(), [](const Edge& a, const Edge& b) { return a.n > b.n; });
-  std::vector<char> lused(nl, 0), rused(nr, 0);
-  for (const auto& e : edges) {
-    if (lused[e.l] || rused[e.r]) continue;
-    lused[e.l] = rused[e.r] = 1;
-    LabelPair p;
-    p.left = e.l;
-    p.right = e.r;
-    for (auto& v : votes[e.l]) {
-      if (v.right == e.r) p.matches = std::move(v.matches);
+  return out;
+}
+
+StereoMatches track_labels(const cv::Mat& lg, const cv::Mat& rg,
+                           const std::vector<LabelQuad>& left_quads,
+                           const std::vector<LabelQuad>& right_quads,
+                           const StereoCalibration& calib, const MatchingOptions& options,
+                           int threads, std::vector<int>& unpaired_left) {
+  const auto t0 = std::chrono::steady_clock::now();
+  StereoMatches out;
+  const cv::Matx33d F = calib.fundamental();
+  const size_t nl = left_quads.size(), nr = right_quads.size();
+  std::vector<cv::Point2d> lc(nl), rc(nr);
+  for (size_t i = 0; i < nl; ++i) lc[i] = centroid_undistorted(left_quads[i], calib.M1, calib.D1);
+  for (size_t j = 0; j < nr; ++j) rc[j] = centroid_undistorted(right_quads[j], calib.M2, calib.D2);
+  std::vector<std::vector<Vote>> votes(nl);
+  std::vector<int> cand_count(nl, 0), epi_rej(nl, 0);
+  const cv::Size win(kTrackWindowPx, kTrackWindowPx);
+  const cv::TermCriteria stop(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 10, 0.03);
+
+  auto track_one = [&](size_t i) {
+    const LabelQuad& q = left_quads[i];
+    const cv::Rect lbox = label_box(q, kTrackWindowPx, lg.size());
+    if (lbox.width < 16 || lbox.height < 16) return;
+    cv::Mat mask = cv::Mat::zeros(lbox.size(), CV_8UC1);
+    fill_label_mask(mask, q, lbox.tl(), kMaskShrinkPx);
+    std::vector<cv::Point2f> pl;
+    cv::goodFeaturesToTrack(lg(lbox), pl, kTrackPoints, 0.01, 4, mask, 3);
+    if (pl.size() < 2) return;
+    std::vector<cv::Point2d> l_raw, l_und;
+    for (const auto& p : pl) l_raw.emplace_back(p.x + lbox.x, p.y + lbox.y);
+    cv::undistortPoints(l_raw, l_und, calib.M1, calib.D1);
+    std::vector<cv::Point2f> pc, pr, pb;
+    cv::Mat rmatched;
+    std::vector<uchar> st, st_back;
+    std::vector<float> err;
+    for (size_t j = 0; j < nr; ++j) {
+      if (!in_band(F, lc[i], rc[j], options.centroid_band_px)) continue;
+      // Outlines of one label differ little in size between the two views; one much larger or
+      // smaller is another outline (the box in one image, the label in the other), whose
+      // centroid is no start for the tracks: such pairs are left to SIFT.
+      const double area_ratio = quad_area(right_quads[j]) / std::max(1e-9, quad_area(q));
+      if (area_ratio > kTrackAreaRatio || area_ratio < 1 / kTrackAreaRatio) continue;
+      // Two crops of one size (Lucas-Kanade's pyramids must match): the left label's box with
+      // room to search, and the same box moved by the centroids' offset.
+      const cv::Point2d d = right_quads[j].centroid_px - q.centroid_px;
+      const cv::Point shift(cvRound(d.x), cvRound(d.y));
+      const cv::Rect image(0, 0, lg.cols, lg.rows);
+      const cv::Rect lcrop =
+          cv::Rect(lbox.x - kTrackSearchPx, lbox.y - kTrackSearchPx,
+                   lbox.width + 2 * kTrackSearchPx, lbox.height + 2 * kTrackSearchPx) &
+          image & (image - shift);
+      const cv::Rect rcrop = lcrop + shift;
+      if (lcrop.width < 16 || lcrop.height < 16) continue;
+      const cv::Point2f to_crop(static_cast<float>(lbox.x - lcrop.x),
+                                static_cast<float>(lbox.y - lcrop.y));
+      const cv::Point2f rest(static_cast<float>(d.x - shift.x), static_cast<float>(d.y - shift.y));
+      pc.resize(pl.size());
+      pr.resize(pl.size());
+      for (size_t k = 0; k < pl.size(); ++k) {
+        pc[k] = pl[k] + to_crop;
+        pr[k] = pc[k] + rest;
+      }
+      // Lucas-Kanade assumes equal grey in both images; the cameras' gain and offset differ.
+      // The right crop is mapped onto the left's mean and spread inside the label.
+      cv::Scalar ml, sl, mr, sr;
+      cv::meanStdDev(lg(lcrop), ml, sl);
+      cv::meanStdDev(rg(rcrop), mr, sr);
+      const double gain = sr[0] > 1e-6 ? sl[0] / sr[0] : 1.0;
+      rg(rcrop).convertTo(rmatched, CV_8U, gain, ml[0] - gain * mr[0]);
+      cv::calcOpticalFlowPyrLK(lg(lcrop), rmatched, pc, pr, st, err, win, 2, stop,
+                               cv::OPTFLOW_USE_INITIAL_FLOW);
+      pb = pc;
+      cv::calcOpticalFlowPyrLK(rmatched, lg(lcrop), pr, pb, st_back, err, win, 2, stop,
+                               cv::OPTFLOW_USE_INITIAL_FLOW);
+      const cv::Rect& rbox = rcrop;
+      std::vector<cv::Point2d> r_raw;
+      std::vector<int> which;
+      std::vector<cv::Point2f> rpoly;
+      for (const auto& c : right_quads[j].corners_px)
+        rpoly.emplace_back(static_cast<float>(c.x - rbox.x), static_cast<float>(c.y - rbox.y));
+      for (size_t k = 0; k < pl.size(); ++k) {
+        if (!st[k] || !st_back[k]) continue;
+        const cv::Point2f back = pb[k] - pc[k];
+        if (back.dot(back) > kTrackBackPx * kTrackBackPx) continue;
+        if (cv::pointPolygonTest(rpoly, pr[k], false) < 0) continue;
+        r_raw.emplace_back(pr[k].x + rbox.x, pr[k].y + rbox.y);
+        which.push_back(static_cast<int>(k));
+      }
+      if (r_raw.empty()) continue;
+      std::vector<cv::Point2d> r_und;
+      cv::undistortPoints(r_raw, r_und, calib.M2, calib.D2);
+      Vote v{static_cast<int>(j), {}};
+      for (size_t m = 0; m < r_raw.size(); ++m) {
+        ++cand_count[i];
+        FeatureMatch fm;
+        fm.left = l_und[which[m]];
+        fm.right = r_und[m];
+        fm.left_px = l_raw[which[m]];
+        fm.right_px = r_raw[m];
+        fm.epipolar_px = epipolar_error_px(F, to_px(calib.M1, fm.left), to_px(calib.M2, fm.right));
+        if (fm.epipolar_px > options.epipolar_threshold_px) {
+          ++epi_rej[i];
+          continue;
+        }
+        v.matches.push_back(fm);
+      }
+      if (!v.matches.empty()) votes[i].push_back(std::move(v));
     }
-    out.pairs.push_back(std::move(p));
+  };
+  if (threads > 1 && nl > 1) {
+    cv::parallel_for_(cv::Range(0, static_cast<int>(nl)), [&](const cv::Range& range) {
+      for (int i = range.start; i < range.end; ++i) track_one(static_cast<size_t>(i));
+    });
+  } else {
+    for (size_t i = 0; i < nl; ++i) track_one(i);
   }
-  std::sort(out.pairs.begin(), out.pairs.end(),
-            [](const LabelPair& a, const LabelPair& b) { return a.left < b.left; });
+  for (size_t i = 0; i < nl; ++i) {
+    out.candidate_matches += cand_count[i];
+    out.epipolar_rejected += epi_rej[i];
+  }
+  out.pairs = pair_by_votes(votes, nr, options.min_label_matches);
+  std::vector<char> paired(nl, 0);
+  for (const auto& p : out.pairs) paired[p.left] = 1;
+  unpaired_left.clear();
+  for (size_t i = 0; i < nl; ++i)
+    if (!paired[i]) unpaired_left.push_back(static_cast<int>(i));
   out.time_ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   return out;

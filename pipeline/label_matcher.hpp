@@ -68,6 +68,23 @@ StereoMatches match_labels(const std::vector<LabelQuad>& left_quads,
                            const StereoCalibration& calib, const MatchingOptions& options,
                            bool all_candidates, int threads);
 
+/// The fast method's matcher: corners (Shi-Tomasi) inside each left label, tracked into every
+/// right label of its epipolar band by pyramidal Lucas-Kanade from the centroids' offset, kept
+/// when the track comes back to within 0.5 px, lands inside the right label and keeps the
+/// epipolar constraint; then the same one-to-one pairing by votes as match_labels. Left labels
+/// it leaves unpaired are listed in `unpaired_left` (for a second way of matching).
+StereoMatches track_labels(const cv::Mat& left_gray, const cv::Mat& right_gray,
+                           const std::vector<LabelQuad>& left_quads,
+                           const std::vector<LabelQuad>& right_quads,
+                           const StereoCalibration& calib, const MatchingOptions& options,
+                           int threads, std::vector<int>& unpaired_left);
+
+/// The right labels whose centroid lies in the epipolar band of any of `left_quads`' centroids
+/// (the candidates match_labels would consider), in increasing order.
+std::vector<int> band_candidates(const std::vector<LabelQuad>& left_quads,
+                                 const std::vector<LabelQuad>& right_quads,
+                                 const StereoCalibration& calib, const MatchingOptions& options);
+
 /// Symmetric epipolar distance sqrt(d(x',Fx)² + d(x,Fᵀx')²) for undistorted pixel points.
 double epipolar_error_px(const cv::Matx33d& F, const cv::Point2d& left_px,
                          const cv::Point2d& right_px);

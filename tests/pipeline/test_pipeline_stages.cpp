@@ -361,6 +361,60 @@ TEST_CASE("matcher keeps consistent matches and rejects epipolar outliers", "[pi
   for (const auto& fm : m.pairs[0].matches) CHECK(fm.epipolar_px < mo.epipolar_threshold_px);
 }
 
+TEST_CASE("tracking pairs each label with its own right outline, its matches on the true plane",
+          "[pipeline]") {
+  // Four labels at the paper's geometry, flat to 45 degrees tilted, their outlines the truth's
+  // corners; the right outlines in reverse order, so that pairing by index would be wrong.
+  const std::vector<testing::LabelSpec> specs = {
+      {{-250, -150, 1400}, {0, 0, -1}, 10, 110, 70},
+      {{200, -120, 1500}, {0.5, 0.2, -1}, 60, 100, 60},
+      {{-180, 170, 1600}, {-0.7, 0.6, -1}, 130, 140, 90},
+      {{230, 180, 1350}, {0.3, -1.0, -1}, 80, 90, 55},
+  };
+  testing::SceneOptions so;
+  so.allow_border_labels = false;
+  const testing::Scene scene = testing::render_scene(testing::RigGeometry::paper(), so, specs, 21);
+  REQUIRE(scene.labels.size() == specs.size());
+  auto quad = [](const std::array<cv::Point2d, 4>& c) {
+    LabelQuad q;
+    q.corners_px = c;
+    q.centroid_px = 0.25 * (c[0] + c[1] + c[2] + c[3]);
+    return q;
+  };
+  std::vector<LabelQuad> lq, rq;
+  for (const auto& t : scene.labels) lq.push_back(quad(t.pose.corners_left_px));
+  for (auto t = scene.labels.rbegin(); t != scene.labels.rend(); ++t)
+    rq.push_back(quad(t->pose.corners_right_px));
+  const MatchingOptions mo;
+  std::vector<int> unpaired{-1};
+  const StereoMatches m =
+      track_labels(scene.left, scene.right, lq, rq, scene.calib, mo, 2, unpaired);
+  CHECK(unpaired.empty());
+  REQUIRE(m.pairs.size() == specs.size());
+  const double f = scene.calib.M2(0, 0);
+  for (const auto& p : m.pairs) {
+    const int n = static_cast<int>(specs.size());
+    CHECK(p.right == n - 1 - p.left);
+    CHECK(static_cast<int>(p.matches.size()) >= 20);
+    // Where the left point's ray meets the label's true plane, seen from the right camera.
+    const testing::TruthLabel& t = scene.labels[p.left];
+    std::vector<double> err;
+    for (const auto& fm : p.matches) {
+      const cv::Vec3d ray(fm.left.x, fm.left.y, 1);
+      const double s = t.pose.z_axis.dot(t.pose.centroid_mm) / t.pose.z_axis.dot(ray);
+      const cv::Vec3d X = scene.calib.R * (s * ray) + scene.calib.T;
+      err.push_back(f * cv::norm(cv::Point2d(X[0] / X[2], X[1] / X[2]) - fm.right));
+    }
+    std::sort(err.begin(), err.end());
+    INFO("label " << p.left << ": " << err.size() << " matches, median " << err[err.size() / 2]
+                  << " px, largest " << err.back() << " px");
+    // Measured: median 0.07-0.10 px, largest 0.19-0.29 px; without the right crop's grey mapped
+    // onto the left's, median 0.18-0.24 px and largest 0.59-0.82 px.
+    CHECK(err[err.size() / 2] < 0.15);
+    CHECK(err.back() < 0.5);
+  }
+}
+
 TEST_CASE("matcher enforces the rotation constraint", "[pipeline]") {
   const StereoCalibration calib = simple_rig();
   MatchingOptions mo;
