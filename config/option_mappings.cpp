@@ -116,6 +116,7 @@ const FieldTable<MatchingOptions>& Mapping<MatchingOptions>::fields() {
       field("roi_margin_px", &M::roi_margin_px, closed(0, 200)),
       field("centroid_band_px", &M::centroid_band_px, greater_than(0)),
       field("feature_scale", &M::feature_scale, closed(0.25, 1)),
+      field("track_corners", &M::track_corners),
   };
   return t;
 }

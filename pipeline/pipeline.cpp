@@ -873,8 +873,68 @@ PipelineResult Pipeline::Impl::run(const cv::Mat& left_in, const cv::Mat& right_
   for (const auto& q : lq) lquads.push_back(q.quad);
   for (const auto& q : rq) rquads.push_back(q.quad);
   std::vector<LabelFeatures> lf, rf;
+  StereoMatches sm;
   if (fast) {
-    crop_features(lg, rg, lquads, rquads, lf, rf);
+    // Outlines of four whole sides and no cut corner are paired by tracking corners of their
+    // print; the others, and what tracking leaves unpaired, by SIFT. An outline with a weak side
+    // or a cut corner may be another outline than the label's (its box, a piece of it, an
+    // occluder's corner taken for a chamfer) or sit off the label: started from its centroid,
+    // tracks still find the label's print and pair it, and such pairs, which SIFT did not make,
+    // gave answers 3-10 mm off (bench seed 2).
+    auto whole = [this](const RefinedQuad& q) {
+      if (!options.matching.track_corners || !q.edges_fitted || q.quad.cut_corner) return false;
+      for (int k = 0; k < 4; ++k)
+        if (q.weak_side[k]) return false;
+      return true;
+    };
+    std::vector<int> tl, tr;  // indices of the outlines tracked
+    std::vector<LabelQuad> tlq, trq;
+    for (int i = 0; i < static_cast<int>(lq.size()); ++i)
+      if (whole(lq[i])) {
+        tl.push_back(i);
+        tlq.push_back(lquads[i]);
+      }
+    for (int j = 0; j < static_cast<int>(rq.size()); ++j)
+      if (whole(rq[j])) {
+        tr.push_back(j);
+        trq.push_back(rquads[j]);
+      }
+    std::vector<int> untracked;
+    sm = track_labels(lg, rg, tlq, trq, calib, options.matching, options.threads, untracked);
+    for (auto& p : sm.pairs) {
+      p.left = tl[p.left];
+      p.right = tr[p.right];
+    }
+    // Left labels tracking did not pair: SIFT on them and on the right labels still free.
+    std::vector<char> lpaired(lquads.size(), 0);
+    for (const auto& p : sm.pairs) lpaired[p.left] = 1;
+    std::vector<int> unpaired;
+    for (int i = 0; i < static_cast<int>(lquads.size()); ++i)
+      if (!lpaired[i]) unpaired.push_back(i);
+    if (!unpaired.empty()) {
+      // Against every right label of their bands, paired by tracking or not, as SIFT alone
+      // would: its ratio test weighs each match against the other candidates' features, and
+      // fewer candidates let through matches it would refuse. A pair with a right label that
+      // tracking took is dropped.
+      std::vector<char> taken(rquads.size(), 0);
+      for (const auto& p : sm.pairs) taken[p.right] = 1;
+      std::vector<LabelQuad> sl, sr;
+      for (int i : unpaired) sl.push_back(lquads[i]);
+      const std::vector<int> cand = band_candidates(sl, rquads, calib, options.matching);
+      for (int j : cand) sr.push_back(rquads[j]);
+      crop_features(lg, rg, sl, sr, lf, rf);
+      StereoMatches more =
+          match_labels(sl, lf, sr, rf, calib, options.matching, false, options.threads);
+      sm.candidate_matches += more.candidate_matches;
+      sm.epipolar_rejected += more.epipolar_rejected;
+      for (auto& p : more.pairs) {
+        p.left = unpaired[p.left];
+        p.right = cand[p.right];
+        if (!taken[p.right]) sm.pairs.push_back(std::move(p));
+      }
+      std::sort(sm.pairs.begin(), sm.pairs.end(),
+                [](const LabelPair& a, const LabelPair& b) { return a.left < b.left; });
+    }
   } else {
     parallel(2, options.threads, [&](int i) {
       if (i == 0) {
@@ -885,9 +945,8 @@ PipelineResult Pipeline::Impl::run(const cv::Mat& left_in, const cv::Mat& right_
     });
     for (auto& f : lf) undistort_features(f, calib.M1, calib.D1);
     for (auto& f : rf) undistort_features(f, calib.M2, calib.D2);
+    sm = match_labels(lquads, lf, rquads, rf, calib, options.matching, true, options.threads);
   }
-  const StereoMatches sm =
-      match_labels(lquads, lf, rquads, rf, calib, options.matching, !fast, options.threads);
   res.timing.match_ms = ms_since(t);
 
   // Stages 3 and 4: plane and pose per label pair.

@@ -61,6 +61,10 @@ struct MatchingOptions {
   double feature_scale = 1.0;    ///< label crops are resized by at most this before SIFT (0.25..1];
                                  ///< larger labels are reduced to a 48 px shorter side
   double centroid_band_px = 40;  ///< right label candidates: left centroid's epipolar band
+  /// Fast method: outlines of four whole sides and no cut corner are paired by tracking corners
+  /// of their print (track_labels); the others, and what that leaves unpaired, by SIFT. False:
+  /// SIFT for every label.
+  bool track_corners = true;
   Status validate() const;
 };
 

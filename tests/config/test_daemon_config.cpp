@@ -55,6 +55,16 @@ TEST_CASE("the issue's fixed keys land in the option structs", "[config]") {
   CHECK(c.output.journal == "/tmp/j.jsonl");
 }
 
+TEST_CASE("pipeline.matching.track_corners turns tracking off, and takes only a bool", "[config]") {
+  CHECK(labelpose::MatchingOptions{}.track_corners);
+  const auto r = parse_config(
+      std::string(kFiles) + "pipeline:\n  matching: {track_corners: false}\n", "labelposed.yaml");
+  REQUIRE(r.ok());
+  CHECK_FALSE(r->pipeline.matching.track_corners);
+  CHECK(config_error_of(std::string(kFiles) + "pipeline:\n  matching: {track_corners: 2}\n") ==
+        "labelposed.yaml:7:29: pipeline.matching.track_corners: expected true or false, got \"2\"");
+}
+
 TEST_CASE("cameras.left/right go to the aravis options with driver: aravis", "[config]") {
   const auto r = parse_config(
       "calibration: c.yaml\n"
