@@ -107,6 +107,29 @@ std::vector<LabelPair> pair_by_votes(std::vector<std::vector<Vote>>& votes, size
   return pairs;
 }
 
+// per_left(i) for every left label i, spread over the workers when there are several.
+template <typename F>
+void for_each_left(size_t nl, int threads, F&& per_left) {
+  if (threads > 1 && nl > 1) {
+    cv::parallel_for_(cv::Range(0, static_cast<int>(nl)), [&](const cv::Range& range) {
+      for (int i = range.start; i < range.end; ++i) per_left(static_cast<size_t>(i));
+    });
+  } else {
+    for (size_t i = 0; i < nl; ++i) per_left(i);
+  }
+}
+
+// The counters summed and the labels paired, once every left label has its votes.
+void tally(StereoMatches& out, std::vector<std::vector<Vote>>& votes,
+           const std::vector<int>& cand_count, const std::vector<int>& epi_rej, size_t nr,
+           int min_matches) {
+  for (size_t i = 0; i < votes.size(); ++i) {
+    out.candidate_matches += cand_count[i];
+    out.epipolar_rejected += epi_rej[i];
+  }
+  out.pairs = pair_by_votes(votes, nr, min_matches);
+}
+
 constexpr double kSiftContrast = 0.04;
 constexpr double kMaskShrinkPx = 2.0;
 // Shorter side (px) a label crop is reduced to before SIFT when it is larger.
@@ -329,19 +352,8 @@ StereoMatches match_labels(const std::vector<LabelQuad>& left_quads,
     }
     for (auto& [j, ms] : by_label) votes[i].push_back(Vote{j, std::move(ms)});
   };
-  if (threads > 1 && nl > 1) {
-    cv::parallel_for_(cv::Range(0, static_cast<int>(nl)), [&](const cv::Range& range) {
-      for (int i = range.start; i < range.end; ++i) match_one(static_cast<size_t>(i));
-    });
-  } else {
-    for (size_t i = 0; i < nl; ++i) match_one(i);
-  }
-
-  for (size_t i = 0; i < nl; ++i) {
-    out.candidate_matches += cand_count[i];
-    out.epipolar_rejected += epi_rej[i];
-  }
-  out.pairs = pair_by_votes(votes, nr, options.min_label_matches);
+  for_each_left(nl, threads, match_one);
+  tally(out, votes, cand_count, epi_rej, nr, options.min_label_matches);
   out.time_ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   return out;
@@ -370,7 +382,7 @@ StereoMatches track_labels(const cv::Mat& lg, const cv::Mat& rg,
                            const std::vector<LabelQuad>& left_quads,
                            const std::vector<LabelQuad>& right_quads,
                            const StereoCalibration& calib, const MatchingOptions& options,
-                           int threads, std::vector<int>& unpaired_left) {
+                           int threads) {
   const auto t0 = std::chrono::steady_clock::now();
   StereoMatches out;
   const cv::Matx33d F = calib.fundamental();
@@ -473,23 +485,8 @@ StereoMatches track_labels(const cv::Mat& lg, const cv::Mat& rg,
       if (!v.matches.empty()) votes[i].push_back(std::move(v));
     }
   };
-  if (threads > 1 && nl > 1) {
-    cv::parallel_for_(cv::Range(0, static_cast<int>(nl)), [&](const cv::Range& range) {
-      for (int i = range.start; i < range.end; ++i) track_one(static_cast<size_t>(i));
-    });
-  } else {
-    for (size_t i = 0; i < nl; ++i) track_one(i);
-  }
-  for (size_t i = 0; i < nl; ++i) {
-    out.candidate_matches += cand_count[i];
-    out.epipolar_rejected += epi_rej[i];
-  }
-  out.pairs = pair_by_votes(votes, nr, options.min_label_matches);
-  std::vector<char> paired(nl, 0);
-  for (const auto& p : out.pairs) paired[p.left] = 1;
-  unpaired_left.clear();
-  for (size_t i = 0; i < nl; ++i)
-    if (!paired[i]) unpaired_left.push_back(static_cast<int>(i));
+  for_each_left(nl, threads, track_one);
+  tally(out, votes, cand_count, epi_rej, nr, options.min_label_matches);
   out.time_ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   return out;

@@ -71,13 +71,12 @@ StereoMatches match_labels(const std::vector<LabelQuad>& left_quads,
 /// The fast method's matcher: corners (Shi-Tomasi) inside each left label, tracked into every
 /// right label of its epipolar band by pyramidal Lucas-Kanade from the centroids' offset, kept
 /// when the track comes back to within 0.5 px, lands inside the right label and keeps the
-/// epipolar constraint; then the same one-to-one pairing by votes as match_labels. Left labels
-/// it leaves unpaired are listed in `unpaired_left` (for a second way of matching).
+/// epipolar constraint; then the same one-to-one pairing by votes as match_labels.
 StereoMatches track_labels(const cv::Mat& left_gray, const cv::Mat& right_gray,
                            const std::vector<LabelQuad>& left_quads,
                            const std::vector<LabelQuad>& right_quads,
                            const StereoCalibration& calib, const MatchingOptions& options,
-                           int threads, std::vector<int>& unpaired_left);
+                           int threads);
 
 /// The right labels whose centroid lies in the epipolar band of any of `left_quads`' centroids
 /// (the candidates match_labels would consider), in increasing order.

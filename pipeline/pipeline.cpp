@@ -899,8 +899,7 @@ PipelineResult Pipeline::Impl::run(const cv::Mat& left_in, const cv::Mat& right_
         tr.push_back(j);
         trq.push_back(rquads[j]);
       }
-    std::vector<int> untracked;
-    sm = track_labels(lg, rg, tlq, trq, calib, options.matching, options.threads, untracked);
+    sm = track_labels(lg, rg, tlq, trq, calib, options.matching, options.threads);
     for (auto& p : sm.pairs) {
       p.left = tl[p.left];
       p.right = tr[p.right];

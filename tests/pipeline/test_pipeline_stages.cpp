@@ -386,10 +386,7 @@ TEST_CASE("tracking pairs each label with its own right outline, its matches on 
   for (auto t = scene.labels.rbegin(); t != scene.labels.rend(); ++t)
     rq.push_back(quad(t->pose.corners_right_px));
   const MatchingOptions mo;
-  std::vector<int> unpaired{-1};
-  const StereoMatches m =
-      track_labels(scene.left, scene.right, lq, rq, scene.calib, mo, 2, unpaired);
-  CHECK(unpaired.empty());
+  const StereoMatches m = track_labels(scene.left, scene.right, lq, rq, scene.calib, mo, 2);
   REQUIRE(m.pairs.size() == specs.size());
   const double f = scene.calib.M2(0, 0);
   for (const auto& p : m.pairs) {
