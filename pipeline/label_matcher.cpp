@@ -119,16 +119,33 @@ void for_each_left(size_t nl, int threads, F&& per_left) {
   }
 }
 
-// The counters summed and the labels paired, once every left label has its votes.
-void tally(StereoMatches& out, std::vector<std::vector<Vote>>& votes,
-           const std::vector<int>& cand_count, const std::vector<int>& epi_rej, size_t nr,
-           int min_matches) {
-  for (size_t i = 0; i < votes.size(); ++i) {
-    out.candidate_matches += cand_count[i];
-    out.epipolar_rejected += epi_rej[i];
+// What both matchers keep: the undistorted centroids for the band test, and per left label its
+// votes and counters (each written by the worker that has that label only).
+struct Ballot {
+  Ballot(const std::vector<LabelQuad>& left, const std::vector<LabelQuad>& right,
+         const StereoCalibration& calib)
+      : lc(left.size()),
+        rc(right.size()),
+        votes(left.size()),
+        cand_count(left.size(), 0),
+        epi_rej(left.size(), 0) {
+    for (size_t i = 0; i < left.size(); ++i)
+      lc[i] = centroid_undistorted(left[i], calib.M1, calib.D1);
+    for (size_t j = 0; j < right.size(); ++j)
+      rc[j] = centroid_undistorted(right[j], calib.M2, calib.D2);
   }
-  out.pairs = pair_by_votes(votes, nr, min_matches);
-}
+  // The counters summed and the labels paired, once every left label has its votes.
+  void tally(StereoMatches& out, int min_matches) {
+    for (size_t i = 0; i < votes.size(); ++i) {
+      out.candidate_matches += cand_count[i];
+      out.epipolar_rejected += epi_rej[i];
+    }
+    out.pairs = pair_by_votes(votes, rc.size(), min_matches);
+  }
+  std::vector<cv::Point2d> lc, rc;
+  std::vector<std::vector<Vote>> votes;
+  std::vector<int> cand_count, epi_rej;
+};
 
 constexpr double kSiftContrast = 0.04;
 constexpr double kMaskShrinkPx = 2.0;
@@ -281,13 +298,8 @@ StereoMatches match_labels(const std::vector<LabelQuad>& left_quads,
   StereoMatches out;
   const cv::Matx33d F = calib.fundamental();
   const size_t nl = left_quads.size(), nr = right_quads.size();
-
-  std::vector<cv::Point2d> lc(nl), rc(nr);
-  for (size_t i = 0; i < nl; ++i) lc[i] = centroid_undistorted(left_quads[i], calib.M1, calib.D1);
-  for (size_t j = 0; j < nr; ++j) rc[j] = centroid_undistorted(right_quads[j], calib.M2, calib.D2);
-
-  std::vector<std::vector<Vote>> votes(nl);
-  std::vector<int> cand_count(nl, 0), epi_rej(nl, 0);
+  Ballot ballot(left_quads, right_quads, calib);
+  auto& [lc, rc, votes, cand_count, epi_rej] = ballot;
 
   auto match_one = [&](size_t i) {
     const LabelFeatures& lf = left_features[i];
@@ -353,7 +365,7 @@ StereoMatches match_labels(const std::vector<LabelQuad>& left_quads,
     for (auto& [j, ms] : by_label) votes[i].push_back(Vote{j, std::move(ms)});
   };
   for_each_left(nl, threads, match_one);
-  tally(out, votes, cand_count, epi_rej, nr, options.min_label_matches);
+  ballot.tally(out, options.min_label_matches);
   out.time_ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   return out;
@@ -387,11 +399,8 @@ StereoMatches track_labels(const cv::Mat& lg, const cv::Mat& rg,
   StereoMatches out;
   const cv::Matx33d F = calib.fundamental();
   const size_t nl = left_quads.size(), nr = right_quads.size();
-  std::vector<cv::Point2d> lc(nl), rc(nr);
-  for (size_t i = 0; i < nl; ++i) lc[i] = centroid_undistorted(left_quads[i], calib.M1, calib.D1);
-  for (size_t j = 0; j < nr; ++j) rc[j] = centroid_undistorted(right_quads[j], calib.M2, calib.D2);
-  std::vector<std::vector<Vote>> votes(nl);
-  std::vector<int> cand_count(nl, 0), epi_rej(nl, 0);
+  Ballot ballot(left_quads, right_quads, calib);
+  auto& [lc, rc, votes, cand_count, epi_rej] = ballot;
   const cv::Size win(kTrackWindowPx, kTrackWindowPx);
   const cv::TermCriteria stop(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 10, 0.03);
 
@@ -486,7 +495,7 @@ StereoMatches track_labels(const cv::Mat& lg, const cv::Mat& rg,
     }
   };
   for_each_left(nl, threads, track_one);
-  tally(out, votes, cand_count, epi_rej, nr, options.min_label_matches);
+  ballot.tally(out, options.min_label_matches);
   out.time_ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   return out;
