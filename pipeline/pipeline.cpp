@@ -271,6 +271,9 @@ struct Pipeline::Impl {
 
   PipelineResult run(const cv::Mat& left_in, const cv::Mat& right_in);
   std::vector<RefinedQuad> refine(const cv::Mat& gray, const LabelDetections& det, bool left);
+  // The fast method's stage 2: tracking for the outlines of four whole sides, SIFT for the rest.
+  StereoMatches match_fast(const cv::Mat& lg, const cv::Mat& rg, const std::vector<RefinedQuad>& lq,
+                           const std::vector<RefinedQuad>& rq) const;
   // SIFT features of each label crop, undistorted (fast method).
   void crop_features(const cv::Mat& lg, const cv::Mat& rg, const std::vector<LabelQuad>& lquads,
                      const std::vector<LabelQuad>& rquads, std::vector<LabelFeatures>& lf,
@@ -343,6 +346,76 @@ std::vector<RefinedQuad> Pipeline::Impl::refine(const cv::Mat& gray, const Label
     r.ok = quad_inside(r.quad.corners_px, gray.size(), options.detection.border_margin_px);
   });
   return out;
+}
+
+StereoMatches Pipeline::Impl::match_fast(const cv::Mat& lg, const cv::Mat& rg,
+                                         const std::vector<RefinedQuad>& lq,
+                                         const std::vector<RefinedQuad>& rq) const {
+  std::vector<LabelQuad> lquads, rquads;
+  for (const auto& q : lq) lquads.push_back(q.quad);
+  for (const auto& q : rq) rquads.push_back(q.quad);
+  StereoMatches sm;
+  // Outlines of four whole sides and no cut corner are paired by tracking corners of their
+  // print; the others, and what tracking leaves unpaired, by SIFT. An outline with a weak side
+  // or a cut corner may be another outline than the label's (its box, a piece of it, an
+  // occluder's corner taken for a chamfer) or sit off the label: started from its centroid,
+  // tracks still find the label's print and pair it, and such pairs, which SIFT did not make,
+  // gave answers 3-10 mm off (bench seed 2).
+  auto whole = [this](const RefinedQuad& q) {
+    if (!options.matching.track_corners || !q.edges_fitted || q.quad.cut_corner) return false;
+    for (int k = 0; k < 4; ++k)
+      if (q.weak_side[k]) return false;
+    return true;
+  };
+  std::vector<int> tl, tr;  // indices of the outlines tracked
+  std::vector<LabelQuad> tlq, trq;
+  for (int i = 0; i < static_cast<int>(lq.size()); ++i)
+    if (whole(lq[i])) {
+      tl.push_back(i);
+      tlq.push_back(lquads[i]);
+    }
+  for (int j = 0; j < static_cast<int>(rq.size()); ++j)
+    if (whole(rq[j])) {
+      tr.push_back(j);
+      trq.push_back(rquads[j]);
+    }
+  sm = track_labels(lg, rg, tlq, trq, calib, options.matching, options.threads);
+  for (auto& p : sm.pairs) {
+    p.left = tl[p.left];
+    p.right = tr[p.right];
+  }
+  // Left labels tracking did not pair go to SIFT.
+  std::vector<char> lpaired(lquads.size(), 0);
+  for (const auto& p : sm.pairs) lpaired[p.left] = 1;
+  std::vector<int> unpaired;
+  for (int i = 0; i < static_cast<int>(lquads.size()); ++i)
+    if (!lpaired[i]) unpaired.push_back(i);
+  if (!unpaired.empty()) {
+    // Against every right label of their bands, paired by tracking or not, as SIFT alone
+    // would: its ratio test weighs each match against the other candidates' features, and
+    // fewer candidates let through matches it would refuse. A pair with a right label that
+    // tracking took is dropped.
+    std::vector<char> taken(rquads.size(), 0);
+    for (const auto& p : sm.pairs) taken[p.right] = 1;
+    std::vector<LabelQuad> sl, sr;
+    for (int i : unpaired) sl.push_back(lquads[i]);
+    const std::vector<int> cand = band_candidates(sl, rquads, calib, options.matching);
+    for (int j : cand) sr.push_back(rquads[j]);
+    std::vector<LabelFeatures> lf, rf;
+    crop_features(lg, rg, sl, sr, lf, rf);
+    StereoMatches more =
+        match_labels(sl, lf, sr, rf, calib, options.matching, false, options.threads);
+    sm.candidate_matches += more.candidate_matches;
+    sm.epipolar_rejected += more.epipolar_rejected;
+    for (auto& p : more.pairs) {
+      p.left = unpaired[p.left];
+      p.right = cand[p.right];
+      if (!taken[p.right]) sm.pairs.push_back(std::move(p));
+    }
+    std::sort(sm.pairs.begin(), sm.pairs.end(),
+              [](const LabelPair& a, const LabelPair& b) { return a.left < b.left; });
+  }
+  return sm;
 }
 
 void Pipeline::Impl::crop_features(const cv::Mat& lg, const cv::Mat& rg,
@@ -869,72 +942,14 @@ PipelineResult Pipeline::Impl::run(const cv::Mat& left_in, const cv::Mat& right_
 
   // Stage 2: features on the label areas and matching.
   t = Clock::now();
-  std::vector<LabelQuad> lquads, rquads;
-  for (const auto& q : lq) lquads.push_back(q.quad);
-  for (const auto& q : rq) rquads.push_back(q.quad);
-  std::vector<LabelFeatures> lf, rf;
   StereoMatches sm;
   if (fast) {
-    // Outlines of four whole sides and no cut corner are paired by tracking corners of their
-    // print; the others, and what tracking leaves unpaired, by SIFT. An outline with a weak side
-    // or a cut corner may be another outline than the label's (its box, a piece of it, an
-    // occluder's corner taken for a chamfer) or sit off the label: started from its centroid,
-    // tracks still find the label's print and pair it, and such pairs, which SIFT did not make,
-    // gave answers 3-10 mm off (bench seed 2).
-    auto whole = [this](const RefinedQuad& q) {
-      if (!options.matching.track_corners || !q.edges_fitted || q.quad.cut_corner) return false;
-      for (int k = 0; k < 4; ++k)
-        if (q.weak_side[k]) return false;
-      return true;
-    };
-    std::vector<int> tl, tr;  // indices of the outlines tracked
-    std::vector<LabelQuad> tlq, trq;
-    for (int i = 0; i < static_cast<int>(lq.size()); ++i)
-      if (whole(lq[i])) {
-        tl.push_back(i);
-        tlq.push_back(lquads[i]);
-      }
-    for (int j = 0; j < static_cast<int>(rq.size()); ++j)
-      if (whole(rq[j])) {
-        tr.push_back(j);
-        trq.push_back(rquads[j]);
-      }
-    sm = track_labels(lg, rg, tlq, trq, calib, options.matching, options.threads);
-    for (auto& p : sm.pairs) {
-      p.left = tl[p.left];
-      p.right = tr[p.right];
-    }
-    // Left labels tracking did not pair: SIFT on them and on the right labels still free.
-    std::vector<char> lpaired(lquads.size(), 0);
-    for (const auto& p : sm.pairs) lpaired[p.left] = 1;
-    std::vector<int> unpaired;
-    for (int i = 0; i < static_cast<int>(lquads.size()); ++i)
-      if (!lpaired[i]) unpaired.push_back(i);
-    if (!unpaired.empty()) {
-      // Against every right label of their bands, paired by tracking or not, as SIFT alone
-      // would: its ratio test weighs each match against the other candidates' features, and
-      // fewer candidates let through matches it would refuse. A pair with a right label that
-      // tracking took is dropped.
-      std::vector<char> taken(rquads.size(), 0);
-      for (const auto& p : sm.pairs) taken[p.right] = 1;
-      std::vector<LabelQuad> sl, sr;
-      for (int i : unpaired) sl.push_back(lquads[i]);
-      const std::vector<int> cand = band_candidates(sl, rquads, calib, options.matching);
-      for (int j : cand) sr.push_back(rquads[j]);
-      crop_features(lg, rg, sl, sr, lf, rf);
-      StereoMatches more =
-          match_labels(sl, lf, sr, rf, calib, options.matching, false, options.threads);
-      sm.candidate_matches += more.candidate_matches;
-      sm.epipolar_rejected += more.epipolar_rejected;
-      for (auto& p : more.pairs) {
-        p.left = unpaired[p.left];
-        p.right = cand[p.right];
-        if (!taken[p.right]) sm.pairs.push_back(std::move(p));
-      }
-      std::sort(sm.pairs.begin(), sm.pairs.end(),
-                [](const LabelPair& a, const LabelPair& b) { return a.left < b.left; });
-    }
+    sm = match_fast(lg, rg, lq, rq);
   } else {
+    std::vector<LabelQuad> lquads, rquads;
+    for (const auto& q : lq) lquads.push_back(q.quad);
+    for (const auto& q : rq) rquads.push_back(q.quad);
+    std::vector<LabelFeatures> lf, rf;
     parallel(2, options.threads, [&](int i) {
       if (i == 0) {
         lf = extract_features_whole_image(lg, lquads, options.matching);
