@@ -299,7 +299,6 @@ StereoMatches match_labels(const std::vector<LabelQuad>& left_quads,
   const cv::Matx33d F = calib.fundamental();
   const size_t nl = left_quads.size(), nr = right_quads.size();
   Ballot ballot(left_quads, right_quads, calib);
-  auto& [lc, rc, votes, cand_count, epi_rej] = ballot;
 
   auto match_one = [&](size_t i) {
     const LabelFeatures& lf = left_features[i];
@@ -308,7 +307,8 @@ StereoMatches match_labels(const std::vector<LabelQuad>& left_quads,
     std::vector<int> cands;
     for (size_t j = 0; j < nr; ++j) {
       if (right_features[j].keypoints.empty()) continue;
-      if (!all_candidates && !in_band(F, lc[i], rc[j], options.centroid_band_px)) continue;
+      if (!all_candidates && !in_band(F, ballot.lc[i], ballot.rc[j], options.centroid_band_px))
+        continue;
       cands.push_back(static_cast<int>(j));
     }
     if (cands.empty()) return;
@@ -347,7 +347,7 @@ StereoMatches match_labels(const std::vector<LabelQuad>& left_quads,
     std::map<int, std::vector<FeatureMatch>> by_label;
     for (size_t q = 0; q < knn.size(); ++q) {
       if (accepted[q] < 0 || claimed[accepted[q]] != 1) continue;
-      ++cand_count[i];
+      ++ballot.cand_count[i];
       const auto [j, k] = origin[accepted[q]];
       FeatureMatch m;
       m.left = lf.undistorted[q];
@@ -357,12 +357,12 @@ StereoMatches match_labels(const std::vector<LabelQuad>& left_quads,
           cv::Point2d(right_features[j].keypoints[k].pt.x, right_features[j].keypoints[k].pt.y);
       m.epipolar_px = epipolar_error_px(F, to_px(calib.M1, m.left), to_px(calib.M2, m.right));
       if (m.epipolar_px > options.epipolar_threshold_px) {
-        ++epi_rej[i];
+        ++ballot.epi_rej[i];
         continue;
       }
       by_label[j].push_back(m);
     }
-    for (auto& [j, ms] : by_label) votes[i].push_back(Vote{j, std::move(ms)});
+    for (auto& [j, ms] : by_label) ballot.votes[i].push_back(Vote{j, std::move(ms)});
   };
   for_each_left(nl, threads, match_one);
   ballot.tally(out, options.min_label_matches);
@@ -400,7 +400,6 @@ StereoMatches track_labels(const cv::Mat& lg, const cv::Mat& rg,
   const cv::Matx33d F = calib.fundamental();
   const size_t nl = left_quads.size(), nr = right_quads.size();
   Ballot ballot(left_quads, right_quads, calib);
-  auto& [lc, rc, votes, cand_count, epi_rej] = ballot;
   const cv::Size win(kTrackWindowPx, kTrackWindowPx);
   const cv::TermCriteria stop(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 10, 0.03);
 
@@ -421,7 +420,7 @@ StereoMatches track_labels(const cv::Mat& lg, const cv::Mat& rg,
     std::vector<uchar> st, st_back;
     std::vector<float> err;
     for (size_t j = 0; j < nr; ++j) {
-      if (!in_band(F, lc[i], rc[j], options.centroid_band_px)) continue;
+      if (!in_band(F, ballot.lc[i], ballot.rc[j], options.centroid_band_px)) continue;
       // Outlines of one label differ little in size between the two views; one much larger or
       // smaller is another outline (the box in one image, the label in the other), whose
       // centroid is no start for the tracks: such pairs are left to SIFT.
@@ -478,7 +477,7 @@ StereoMatches track_labels(const cv::Mat& lg, const cv::Mat& rg,
       cv::undistortPoints(r_raw, r_und, calib.M2, calib.D2);
       Vote v{static_cast<int>(j), {}};
       for (size_t m = 0; m < r_raw.size(); ++m) {
-        ++cand_count[i];
+        ++ballot.cand_count[i];
         FeatureMatch fm;
         fm.left = l_und[which[m]];
         fm.right = r_und[m];
@@ -486,12 +485,12 @@ StereoMatches track_labels(const cv::Mat& lg, const cv::Mat& rg,
         fm.right_px = r_raw[m];
         fm.epipolar_px = epipolar_error_px(F, to_px(calib.M1, fm.left), to_px(calib.M2, fm.right));
         if (fm.epipolar_px > options.epipolar_threshold_px) {
-          ++epi_rej[i];
+          ++ballot.epi_rej[i];
           continue;
         }
         v.matches.push_back(fm);
       }
-      if (!v.matches.empty()) votes[i].push_back(std::move(v));
+      if (!v.matches.empty()) ballot.votes[i].push_back(std::move(v));
     }
   };
   for_each_left(nl, threads, track_one);
