@@ -209,6 +209,51 @@ Accumulation accumulate(const Problem& pb, const std::vector<Sample>& samples, c
   return acc;
 }
 
+// The ring is box top only where no other edge is near: a label sits on its box with a margin of
+// its own, and where that margin is narrower than the ring, the box's edge and what lies past it
+// (the floor, another box, at another depth) enter the ring with the blur. On bench seed 1 a
+// label 8-10 px from its box's edge came out 0.8 mm deep, 1.5 degrees off, from a noise-free
+// render with the exact blur (0.34 mm, 0.05 degrees without those pixels). Ring pixels within
+// kOtherEdgeReachPx of an edge at least kOtherEdgeFraction as strong as the outline's median
+// edge, outside the outline's own profile (kOutlineProfilePx), are left out.
+constexpr int kOutlineProfilePx = 3;  // the outline edge's blur and pre-smoothing, some 3 sigma
+constexpr int kOtherEdgeReachPx = 3;  // the same for the other edge
+constexpr double kOtherEdgeFraction = 0.5;
+
+cv::Mat ellipse(int radius) {
+  return cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * radius + 1, 2 * radius + 1));
+}
+
+void leave_out_other_edges(const cv::Mat& gray_roi, const cv::Mat& label_mask, cv::Mat& mask) {
+  cv::Mat g, gx, gy, magnitude;
+  gray_roi.convertTo(g, CV_32F);
+  cv::GaussianBlur(g, g, cv::Size(0, 0), 1.0);
+  cv::Sobel(g, gx, CV_32F, 1, 0, 3, 0.125);
+  cv::Sobel(g, gy, CV_32F, 0, 1, 3, 0.125);
+  cv::magnitude(gx, gy, magnitude);
+  // The outline's edge strength: the median gradient within a pixel of the polygon's boundary.
+  cv::Mat inside, around;
+  cv::erode(label_mask, inside, cv::Mat());
+  cv::dilate(label_mask, around, cv::Mat());
+  std::vector<float> on_outline;
+  for (int y = 0; y < magnitude.rows; ++y) {
+    const float* m = magnitude.ptr<float>(y);
+    const std::uint8_t* in = inside.ptr<std::uint8_t>(y);
+    const std::uint8_t* ar = around.ptr<std::uint8_t>(y);
+    for (int x = 0; x < magnitude.cols; ++x)
+      if (ar[x] && !in[x]) on_outline.push_back(m[x]);
+  }
+  if (on_outline.empty()) return;
+  std::nth_element(on_outline.begin(), on_outline.begin() + on_outline.size() / 2,
+                   on_outline.end());
+  const double strong = kOtherEdgeFraction * on_outline[on_outline.size() / 2];
+  cv::Mat profile;
+  cv::dilate(label_mask, profile, ellipse(kOutlineProfilePx));
+  cv::Mat other = (magnitude > strong) & ~profile;
+  cv::dilate(other, other, ellipse(kOtherEdgeReachPx));
+  mask.setTo(0, other & ~label_mask);
+}
+
 cv::Vec3d abc_from_plane(const PlaneInLeft& p) { return -p.normal / p.distance_mm; }
 
 PlaneInLeft plane_from_abc(const cv::Vec3d& abc) {
@@ -256,9 +301,12 @@ PlaneRefinement refine_plane_photometric(const cv::Mat& left_gray, const cv::Mat
   std::vector<cv::Point> local;
   for (const auto& p : quad) local.push_back(p - left_roi.tl());
   cv::fillConvexPoly(mask, local, cv::Scalar(255));
-  if (ring > 0)
+  if (ring > 0) {
+    const cv::Mat label_mask = mask.clone();
     cv::dilate(mask, mask,
                cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * ring + 1, 2 * ring + 1)));
+    leave_out_other_edges(left_gray(left_roi), label_mask, mask);
+  }
 
   // Right corners through the initial plane: they locate the right region and its outline.
   std::vector<cv::Point2d> corners_in(label_corners_left_px.begin(), label_corners_left_px.end());

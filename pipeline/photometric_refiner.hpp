@@ -35,6 +35,8 @@ struct PhotometricRefinerOptions {
   /// Gauss-Newton iterations per level at most.
   int max_iterations = 30;
   /// Width of the ring just outside the label outline that is included (px, full resolution).
+  /// Ring pixels near another edge as strong as half the outline's (the box's edge where the
+  /// label sits close to it) are left out.
   double ring_px = 6;
   /// Gaussian pre-smoothing of both images at the finest level (px); fights interpolation bias.
   double presmooth_sigma = 1.0;

@@ -28,6 +28,11 @@ struct LabelSceneSpec {
   double gain_right = 1.08, offset_right = -4;
   int supersample = 8;   ///< rays per pixel along each axis (pixel integration)
   double texture = 1.0;  ///< scale of all texture contrast (0: plain label on plain cardboard)
+  /// Cardboard around the label on its plane (mm past each side); beyond it, rays go on to a
+  /// textured surface `behind_mm` farther away (the floor, another box). 0: the box top has no
+  /// end.
+  double box_margin_mm = 0;
+  double behind_mm = 150;
   std::uint64_t seed = 1;
 };
 
@@ -122,8 +127,16 @@ inline cv::Mat render_camera(const cv::Matx33d& K, const cv::Mat& D,
         const double t = -(s.plane.distance_mm + s.plane.normal.dot(cam_centre_in_left)) /
                          s.plane.normal.dot(dir);
         const cv::Vec3d X = cam_centre_in_left + t * dir - s.centre_mm;
-        acc += plane_texture(X.dot(s.x_axis), X.dot(s.y_axis), spec.long_mm / 2, spec.short_mm / 2,
-                             spec.texture, spec.seed);
+        const double u = X.dot(s.x_axis), v = X.dot(s.y_axis);
+        if (spec.box_margin_mm > 0 && (std::abs(u) > spec.long_mm / 2 + spec.box_margin_mm ||
+                                       std::abs(v) > spec.short_mm / 2 + spec.box_margin_mm)) {
+          // Past the box's edge: a surface parallel to the image, behind_mm behind the label.
+          const double z = s.centre_mm[2] + spec.behind_mm;
+          const cv::Vec3d B = cam_centre_in_left + ((z - cam_centre_in_left[2]) / dir[2]) * dir;
+          acc += 60 + 140 * value_noise(B[0], B[1], 3, spec.seed + 31);
+          continue;
+        }
+        acc += plane_texture(u, v, spec.long_mm / 2, spec.short_mm / 2, spec.texture, spec.seed);
       }
       fimg.at<double>(y, x) = acc / (kSub * kSub);
     }

@@ -79,6 +79,36 @@ TEST_CASE("photometric refiner converges at 0.85 m with a 100 mm baseline") {
   check_convergence(100, 850, 2.5, 0.05, 0.1, 0.2);
 }
 
+TEST_CASE("photometric refiner leaves out the box's edge: a box ending 8 mm past the label") {
+  // At 1.5 m the 6 px ring is 9 mm wide; with the blur it reaches past an 8 mm margin to the
+  // floor 150 mm behind. With those pixels in: 0.36, 0.09 and 1.02 mm off.
+  double sum_mm = 0, sum_deg = 0;
+  for (int seed = 1; seed <= 3; ++seed) {
+    refine_test::LabelSceneSpec spec;
+    spec.seed = static_cast<std::uint64_t>(seed);
+    spec.long_mm = 70;
+    spec.short_mm = 45;
+    spec.box_margin_mm = 8;
+    spec.tilt_deg = 10.0 * seed;
+    spec.in_plane_deg = 7 + 25.0 * seed;
+    const auto scene = refine_test::render_label_scene(spec);
+    const auto r = labelpose::refine_plane_photometric(scene.left, scene.right, scene.calib,
+                                                       scene.corners_left_px,
+                                                       perturbed_plane(scene, 20, 5), {});
+    INFO(r.message);
+    REQUIRE(r.ok);
+    const PlaneError e = plane_error(scene, r.plane);
+    std::printf(
+        "photometric, box edge 8 mm past the label, seed %d: centre %.4f mm normal %.4f deg\n",
+        seed, e.centre_mm, e.normal_deg);
+    CHECK(e.centre_mm <= 0.3);
+    sum_mm += e.centre_mm;
+    sum_deg += e.normal_deg;
+  }
+  CHECK(sum_mm / 3 <= 0.2);
+  CHECK(sum_deg / 3 <= 4);  // a small label at 1.5 m: its normal rests on few pixels
+}
+
 TEST_CASE("photometric refiner rejects a wrong initial plane") {
   refine_test::LabelSceneSpec spec;
   spec.seed = 5;
