@@ -11,6 +11,17 @@
 #include <opencv2/imgproc.hpp>
 
 namespace labelpose {
+
+double polygon_area(const std::array<cv::Point2d, 4>& c) {
+  double a = 0;
+  for (int i = 0; i < 4; ++i) {
+    const auto& p = c[i];
+    const auto& q = c[(i + 1) % 4];
+    a += p.x * q.y - q.x * p.y;
+  }
+  return 0.5 * a;
+}
+
 namespace {
 
 // Where find_inner_label's looks for a box's label put their threshold, in turn, from the box's
@@ -28,16 +39,6 @@ constexpr double kMinHostAreaFactor = 2.0;
 constexpr int kCloseRadius = 2;
 
 double side(const cv::Point2d& a, const cv::Point2d& b) { return std::hypot(a.x - b.x, a.y - b.y); }
-
-double polygon_area(const std::array<cv::Point2d, 4>& c) {
-  double a = 0;
-  for (int i = 0; i < 4; ++i) {
-    const auto& p = c[i];
-    const auto& q = c[(i + 1) % 4];
-    a += p.x * q.y - q.x * p.y;
-  }
-  return 0.5 * a;
-}
 
 // Clockwise on screen (y down) means positive shoelace area; start at the corner nearest the
 // top-left so the order is deterministic.

@@ -73,6 +73,10 @@ bool intersect_lines(const cv::Point2d& a0, const cv::Point2d& a1, const cv::Poi
 /// by a tenth or two, 0.1-0.2.
 double print_spread(const cv::Mat& gray, const std::array<cv::Point2d, 4>& corners_px);
 
+/// Shoelace area of four corners (px²): positive clockwise on screen (y down), as the detector
+/// orders them.
+double polygon_area(const std::array<cv::Point2d, 4>& corners_px);
+
 /// True when every corner lies at least margin_px inside the image.
 bool quad_inside(const std::array<cv::Point2d, 4>& corners_px, cv::Size size, double margin_px);
 

@@ -160,16 +160,6 @@ constexpr float kTrackBackPx = 0.5f;
 constexpr int kTrackPoints = 50;
 constexpr double kTrackAreaRatio = 1.5;
 
-double quad_area(const LabelQuad& q) {
-  double a = 0;
-  for (int k = 0; k < 4; ++k) {
-    const cv::Point2d& p = q.corners_px[k];
-    const cv::Point2d& n = q.corners_px[(k + 1) % 4];
-    a += p.x * n.y - n.x * p.y;
-  }
-  return 0.5 * std::abs(a);
-}
-
 }  // namespace
 
 double epipolar_error_px(const cv::Matx33d& F, const cv::Point2d& l, const cv::Point2d& r) {
@@ -419,18 +409,19 @@ StereoMatches track_labels(const cv::Mat& lg, const cv::Mat& rg,
     cv::Mat rmatched;
     std::vector<uchar> st, st_back;
     std::vector<float> err;
+    const cv::Rect image(0, 0, lg.cols, lg.rows);
     for (size_t j = 0; j < nr; ++j) {
       if (!in_band(F, ballot.lc[i], ballot.rc[j], options.centroid_band_px)) continue;
       // Outlines of one label differ little in size between the two views; one much larger or
       // smaller is another outline (the box in one image, the label in the other), whose
       // centroid is no start for the tracks: such pairs are left to SIFT.
-      const double area_ratio = quad_area(right_quads[j]) / std::max(1e-9, quad_area(q));
+      const double area_ratio = std::abs(polygon_area(right_quads[j].corners_px)) /
+                                std::max(1e-9, std::abs(polygon_area(q.corners_px)));
       if (area_ratio > kTrackAreaRatio || area_ratio < 1 / kTrackAreaRatio) continue;
       // Two crops of one size (Lucas-Kanade's pyramids must match): the left label's box with
       // room to search, and the same box moved by the centroids' offset.
       const cv::Point2d d = right_quads[j].centroid_px - q.centroid_px;
       const cv::Point shift(cvRound(d.x), cvRound(d.y));
-      const cv::Rect image(0, 0, lg.cols, lg.rows);
       const cv::Rect lcrop =
           cv::Rect(lbox.x - kTrackSearchPx, lbox.y - kTrackSearchPx,
                    lbox.width + 2 * kTrackSearchPx, lbox.height + 2 * kTrackSearchPx) &
@@ -458,18 +449,17 @@ StereoMatches track_labels(const cv::Mat& lg, const cv::Mat& rg,
       pb = pc;
       cv::calcOpticalFlowPyrLK(rmatched, lg(lcrop), pr, pb, st_back, err, win, 2, stop,
                                cv::OPTFLOW_USE_INITIAL_FLOW);
-      const cv::Rect& rbox = rcrop;
       std::vector<cv::Point2d> r_raw;
       std::vector<int> which;
       std::vector<cv::Point2f> rpoly;
       for (const auto& c : right_quads[j].corners_px)
-        rpoly.emplace_back(static_cast<float>(c.x - rbox.x), static_cast<float>(c.y - rbox.y));
+        rpoly.emplace_back(static_cast<float>(c.x - rcrop.x), static_cast<float>(c.y - rcrop.y));
       for (size_t k = 0; k < pl.size(); ++k) {
         if (!st[k] || !st_back[k]) continue;
         const cv::Point2f back = pb[k] - pc[k];
         if (back.dot(back) > kTrackBackPx * kTrackBackPx) continue;
         if (cv::pointPolygonTest(rpoly, pr[k], false) < 0) continue;
-        r_raw.emplace_back(pr[k].x + rbox.x, pr[k].y + rbox.y);
+        r_raw.emplace_back(pr[k].x + rcrop.x, pr[k].y + rcrop.y);
         which.push_back(static_cast<int>(k));
       }
       if (r_raw.empty()) continue;
