@@ -303,8 +303,7 @@ PlaneRefinement refine_plane_photometric(const cv::Mat& left_gray, const cv::Mat
   cv::fillConvexPoly(mask, local, cv::Scalar(255));
   if (ring > 0) {
     const cv::Mat label_mask = mask.clone();
-    cv::dilate(mask, mask,
-               cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * ring + 1, 2 * ring + 1)));
+    cv::dilate(mask, mask, ellipse(ring));
     leave_out_other_edges(left_gray(left_roi), label_mask, mask);
   }
 

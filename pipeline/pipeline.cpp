@@ -367,18 +367,19 @@ StereoMatches Pipeline::Impl::match_fast(const cv::Mat& lg, const cv::Mat& rg,
       if (q.weak_side[k]) return false;
     return true;
   };
-  std::vector<int> tl, tr;  // indices of the outlines tracked
+  // The outlines tracked of one image: their indices and their quads.
+  auto pick_whole = [&whole](const std::vector<RefinedQuad>& qs, std::vector<int>& index,
+                             std::vector<LabelQuad>& quads) {
+    for (int i = 0; i < static_cast<int>(qs.size()); ++i)
+      if (whole(qs[i])) {
+        index.push_back(i);
+        quads.push_back(qs[i].quad);
+      }
+  };
+  std::vector<int> tl, tr;
   std::vector<LabelQuad> tlq, trq;
-  for (int i = 0; i < static_cast<int>(lq.size()); ++i)
-    if (whole(lq[i])) {
-      tl.push_back(i);
-      tlq.push_back(lquads[i]);
-    }
-  for (int j = 0; j < static_cast<int>(rq.size()); ++j)
-    if (whole(rq[j])) {
-      tr.push_back(j);
-      trq.push_back(rquads[j]);
-    }
+  pick_whole(lq, tl, tlq);
+  pick_whole(rq, tr, trq);
   sm = track_labels(lg, rg, tlq, trq, calib, options.matching, options.threads);
   for (auto& p : sm.pairs) {
     p.left = tl[p.left];
