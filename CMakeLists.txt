@@ -50,6 +50,7 @@ find_package(PNG REQUIRED)
 pkg_check_modules(ARAVIS REQUIRED IMPORTED_TARGET aravis-0.8)
 pkg_check_modules(MODBUS REQUIRED IMPORTED_TARGET libmodbus)
 pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
+pkg_check_modules(JEMALLOC REQUIRED IMPORTED_TARGET jemalloc)
 include(cmake/LabelposePch.cmake)
 
 # Dependencies point one way: pipeline, drivers <- protocol (pipeline types only), config <- server, tools.

@@ -3,9 +3,11 @@
 labelpose_module(tools PUBLIC_DEPS labelpose_pipeline labelpose_drivers labelpose_protocol
                  labelpose_config spdlog::spdlog PkgConfig::MODBUS)
 add_executable(labelpose ${CMAKE_CURRENT_SOURCE_DIR}/labelpose_main.cpp)
-# Large blocks in huge pages (see the file); sanitizer runtimes have their own operator new.
+# Memory in huge pages (see the file): large blocks by the program's operator new, the rest by
+# jemalloc in its huge-page mode. Sanitizer runtimes bring their own operator new and malloc.
 if(LABELPOSE_SANITIZE STREQUAL "")
   target_sources(labelpose PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/huge_pages_main.cpp)
+  target_link_libraries(labelpose PRIVATE PkgConfig::JEMALLOC)
 endif()
 target_link_libraries(labelpose PRIVATE labelpose_tools)
 labelpose_set_options(labelpose)

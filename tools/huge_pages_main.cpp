@@ -24,7 +24,14 @@
 // a huge page, 8.5 us a small one). Where the kernel offers no huge pages, madvise fails and is
 // ignored: the memory is the same, only the faults differ.
 //
-// Not in sanitizer builds (tools/CMakeLists.txt): their runtimes bring their own operator new.
+// Blocks under 256 kB come from the C allocator, which glibc serves in 4 kB pages. The program
+// links jemalloc instead, and malloc_conf below sets its `thp:always` mode: the extents it
+// carves small blocks from are then advised to huge pages too. On the sample pair that took the
+// faults of a whole `labelpose detect` from 4 005 to 1 574 and the pipeline's run from 64 to
+// 53 ms (docs/performance.md, stop 20).
+//
+// Not in sanitizer builds (tools/CMakeLists.txt): their runtimes bring their own operator new
+// and malloc.
 // The file name ends in _main so that labelpose_module() leaves it out of the tools library:
 // it belongs to the program, not to whatever links the library.
 
@@ -34,6 +41,11 @@
 #include <cstdlib>
 #include <new>
 #include <opencv2/core.hpp>
+
+// jemalloc's options, read at its first allocation: arenas and its own metadata in huge pages.
+extern "C" {
+const char* malloc_conf = "thp:always,metadata_thp:always";
+}
 
 namespace {
 

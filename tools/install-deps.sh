@@ -6,6 +6,7 @@ packages=(
   g++ cmake ninja-build pkg-config clang-format clang-tidy clang libclang-rt-14-dev
   libopencv-dev libpng-dev libeigen3-dev libaravis-dev aravis-tools libusb-1.0-0-dev
   libmodbus-dev libspdlog-dev libyaml-cpp-dev libsystemd-dev catch2 libcpp-httplib-dev nlohmann-json3-dev
+  libjemalloc-dev
   mbpoll python3-pymodbus python3-serial-asyncio iproute2 systemd
   prometheus-cpp-dev python3-prometheus-client chromium
 )
