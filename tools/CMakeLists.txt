@@ -8,6 +8,8 @@ add_executable(labelpose ${CMAKE_CURRENT_SOURCE_DIR}/labelpose_main.cpp)
 if(LABELPOSE_SANITIZE STREQUAL "")
   target_sources(labelpose PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/huge_pages_main.cpp)
   target_link_libraries(labelpose PRIVATE PkgConfig::JEMALLOC)
+  # `labelpose detect` ends without the libraries' teardown (tools/labelpose_main.cpp).
+  target_compile_definitions(labelpose PRIVATE LABELPOSE_QUICK_EXIT)
 endif()
 target_link_libraries(labelpose PRIVATE labelpose_tools)
 labelpose_set_options(labelpose)

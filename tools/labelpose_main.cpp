@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: Apache-2.0
 // `labelpose`: the command-line front end; dispatches to one subcommand.
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <exception>
 #include <string>
@@ -41,7 +42,22 @@ int main(int argc, char** argv) {
   for (const auto& c : kCommands) {
     if (std::strcmp(argv[1], c.name) == 0) {
       try {
-        return c.run(labelpose::tools::Args(argv + 2, argv + argc));
+        int rc = c.run(labelpose::tools::Args(argv + 2, argv + argc));
+        // What a command printed and stdout could not take (a full disk, say) is an error like
+        // any other, not an exit 0 with the output lost.
+        if ((std::fflush(stdout) != 0 || std::ferror(stdout) != 0) && rc == 0) {
+          std::fprintf(stderr, "labelpose %s: cannot write to stdout\n", c.name);
+          rc = 2;
+        }
+#ifdef LABELPOSE_QUICK_EXIT
+        // `detect` is run once per pair by scripts, and ~3 ms of such a run went to the static
+        // destructors and exit handlers of the libraries (OpenCV, TBB, protobuf, ...), which a
+        // process about to end does not need: the command has written and closed its files,
+        // and stdout is flushed above. Sanitizer builds exit normally, so that their checks at
+        // exit run.
+        if (std::strcmp(c.name, "detect") == 0) std::_Exit(rc);
+#endif
+        return rc;
       } catch (const std::exception& e) {
         std::fprintf(stderr, "labelpose %s: %s\n", c.name, e.what());
         return 2;

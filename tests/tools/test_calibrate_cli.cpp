@@ -252,6 +252,29 @@ TEST_CASE("detect and check-calib refuse a bad image with one line naming it and
   }
 }
 
+TEST_CASE("detect whose output stdout cannot take says so in one line and exits 2") {
+  // /dev/full refuses every write with ENOSPC, as a full disk does. The summary fits stdio's
+  // buffer and fails at the final flush; the JSON is larger and fails while it is printed.
+  if (!fs::exists("/dev/full")) {
+    WARN("no /dev/full on this machine");
+    return;
+  }
+  TempDir dir("full");
+  const std::string sample = LABELPOSE_SOURCE_DIR "/data/sample";
+  const std::string pair = " detect --calib " + sample + "/calib.yaml --left " + sample +
+                           "/scene_000/left.png --right " + sample + "/scene_000/right.png";
+  for (const std::string output : {"", " --json -"}) {
+    INFO("output:" << output);
+    const std::string cmd = kBinary + pair + output + " >/dev/full 2>" + (dir / "stderr.txt");
+    const int status = std::system(cmd.c_str());
+    REQUIRE(WIFEXITED(status));
+    CHECK(WEXITSTATUS(status) == 2);
+    const std::string err = slurp(dir / "stderr.txt");
+    CHECK(lines(err) == 1);
+    CHECK(err.find("labelpose detect: cannot write to stdout") != std::string::npos);
+  }
+}
+
 TEST_CASE("detect on PNG files loads OpenCV's image codecs only to write --annotate") {
   // The codecs link 139 libraries, ~100 ms of every start (drivers/codec_module.hpp); the
   // dynamic loader's own log (LD_DEBUG=files, on stderr) says which files a run loads.
