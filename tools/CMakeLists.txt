@@ -4,8 +4,9 @@ labelpose_module(tools PUBLIC_DEPS labelpose_pipeline labelpose_drivers labelpos
                  labelpose_config spdlog::spdlog PkgConfig::MODBUS)
 add_executable(labelpose ${CMAKE_CURRENT_SOURCE_DIR}/labelpose_main.cpp)
 # Memory in huge pages (see the file): large blocks by the program's operator new, the rest by
-# jemalloc in its huge-page mode. Sanitizer runtimes bring their own operator new and malloc.
-if(LABELPOSE_SANITIZE STREQUAL "")
+# jemalloc in its huge-page mode. Sanitizer runtimes (LABELPOSE_SANITIZE, and the fuzz build's
+# ASan) bring their own operator new and malloc.
+if(LABELPOSE_SANITIZE STREQUAL "" AND NOT LABELPOSE_FUZZ)
   target_sources(labelpose PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/huge_pages_main.cpp)
   target_link_libraries(labelpose PRIVATE PkgConfig::JEMALLOC)
   # `labelpose detect` ends without the libraries' teardown (tools/labelpose_main.cpp).
