@@ -273,6 +273,11 @@ bool point_in_quad(const std::array<cv::Point2d, 4>& c, const cv::Point2d& p) {
   return true;
 }
 
+// Width of the band just inside a host's outline that gives the box's own grey level.
+int inner_band_px(const cv::Rect& box) {
+  return std::max(3, static_cast<int>(0.08 * std::min(box.width, box.height)));
+}
+
 // A box top that carries a label is itself a bright convex quad, and at detection resolution a
 // small, densely printed label may not survive as a region of its own. Inside every kept quad,
 // the paper (brighter than cardboard) is separated by a threshold at full resolution; when
@@ -281,8 +286,8 @@ bool point_in_quad(const std::array<cv::Point2d, 4>& c, const cv::Point2d& p) {
 // the outline: near 0 for a label, the label's contrast for a box. Each of kInnerLabelLevels in
 // turn places the threshold until one finds the label. `host` is a kept quad, or a region whose
 // outline is no quad.
-bool find_inner_label(const cv::Mat& gray, const Host& host, const DetectionOptions& o,
-                      int close_px, LabelQuad& inner, double* paper_over_band = nullptr) {
+bool find_inner_label_at(const cv::Mat& gray, const Host& host, const DetectionOptions& o,
+                         int close_px, LabelQuad& inner, double* paper_over_band) {
   if (paper_over_band != nullptr) *paper_over_band = 0;
   const cv::Rect box = host.box;
   if (box.width < 8 || box.height < 8) return false;
@@ -293,8 +298,7 @@ bool find_inner_label(const cv::Mat& gray, const Host& host, const DetectionOpti
   // the interior; the threshold between them at `level`. (Otsu on the whole interior splits ink
   // from paper-and-cardboard instead when the label is densely printed.)
   cv::Mat core;
-  const int band = std::max(3, static_cast<int>(0.08 * std::min(box.width, box.height)));
-  cv::erode(mask, core, cv::Mat(), cv::Point(-1, -1), band);
+  cv::erode(mask, core, cv::Mat(), cv::Point(-1, -1), inner_band_px(box));
   std::array<int, 256> hist{}, ring_hist{};
   int n = 0, n_ring = 0;
   for (int y = 0; y < roi.rows; ++y) {
@@ -393,6 +397,60 @@ bool find_inner_label(const cv::Mat& gray, const Host& host, const DetectionOpti
     if (at_level(level, true)) return true;
   }
   return false;
+}
+
+// A box top is seldom evenly lit: light falls off across it, and vignetting darkens one side.
+// Where a dim label sits on a bright box, the threshold between the box's level and the paper's
+// then cuts through the box top on its bright side and through the paper on its dark side, and no
+// paper outline comes out (bench seed 4013, label 12; seed 1010 at the close geometry, label 7).
+// So when find_inner_label_at() finds none in a host whose band is clearly darker than its paper
+// (cardboard, not a label's own margin: half the contrast, as the gate at its start), the
+// shading is fitted as a plane to the band's grey levels, taken out of the host's pixels (the
+// band's mean kept), and the search is made once more on that.
+bool find_inner_label(const cv::Mat& gray, const Host& host, const DetectionOptions& o,
+                      int close_px, LabelQuad& inner, double* paper_over_band = nullptr) {
+  double over_band = 0;
+  const bool found = find_inner_label_at(gray, host, o, close_px, inner, &over_band);
+  if (paper_over_band != nullptr) *paper_over_band = over_band;
+  if (found || over_band < 0.5 * o.min_contrast) return found;
+  const cv::Rect box = host.box;
+  cv::Mat mask, core;
+  cv::erode(host.mask, mask, cv::Mat(), cv::Point(-1, -1), 2);
+  cv::erode(mask, core, cv::Mat(), cv::Point(-1, -1), inner_band_px(box));
+  const cv::Mat roi = gray(box);
+  // Least squares for grey = a + b x + c y over the band.
+  cv::Matx33d normal = cv::Matx33d::zeros();
+  cv::Vec3d rhs(0, 0, 0);
+  for (int y = 0; y < roi.rows; ++y) {
+    const auto* m = mask.ptr<std::uint8_t>(y);
+    const auto* c = core.ptr<std::uint8_t>(y);
+    const auto* g = roi.ptr<std::uint8_t>(y);
+    for (int x = 0; x < roi.cols; ++x) {
+      if (!m[x] || c[x]) continue;
+      const cv::Vec3d v(1, x, y);
+      normal += v * v.t();
+      rhs += v * static_cast<double>(g[x]);
+    }
+  }
+  cv::Vec3d abc;
+  if (normal(0, 0) < 16 || !cv::solve(normal, rhs, abc, cv::DECOMP_CHOLESKY)) return false;
+  const double xm = normal(0, 1) / normal(0, 0), ym = normal(0, 2) / normal(0, 0);
+  cv::Mat flat(roi.size(), CV_8UC1);
+  for (int y = 0; y < roi.rows; ++y) {
+    const auto* g = roi.ptr<std::uint8_t>(y);
+    auto* f = flat.ptr<std::uint8_t>(y);
+    for (int x = 0; x < roi.cols; ++x)
+      f[x] = cv::saturate_cast<std::uint8_t>(g[x] - abc[1] * (x - xm) - abc[2] * (y - ym));
+  }
+  // The host's own box is the whole of `flat`: what is found there is moved back.
+  Host local = host;
+  local.box = cv::Rect(0, 0, box.width, box.height);
+  double ignored = 0;
+  if (!find_inner_label_at(flat, local, o, close_px, inner, &ignored)) return false;
+  const cv::Point2d shift(box.x, box.y);
+  for (auto& p : inner.corners_px) p += shift;
+  inner.centroid_px += shift;
+  return true;
 }
 
 }  // namespace

@@ -224,6 +224,33 @@ TEST_CASE("detector finds a cut-corner label with a long chamfer inside its box"
   CHECK(found->cut_corner);
 }
 
+// Dim labels on bright, unevenly lit box tops: a threshold between the box's level and the
+// paper's cuts through the box top where it is brighter and through the paper where it is darker,
+// so no paper outline came out at any level, and the label was missed or reported as its box.
+// Found once the box top's shading (a plane fitted to its band's grey) is taken out.
+TEST_CASE("detector finds a dim label on an unevenly lit box", "[pipeline]") {
+  {
+    // Scene seed 4013 (paper geometry), label 12: 65 x 41 mm, 48 x 31 px; the nearest left quad
+    // was 137 px off. (In the right image it is still missed; the pipeline finds it there again
+    // from the left outline.)
+    const auto [scene, left, right] = detect_bench_scene(testing::RigGeometry::paper(), 4013);
+    const auto& dim = visible_label(scene, 12);
+    CHECK(quad_gap(left, dim.pose.corners_left_px) < 4.0);
+  }
+  {
+    // Scene seed 1010 (close geometry), label 7: 73 x 55 mm with a cut corner, 84 x 48 px; the
+    // nearest left quad was 177 px off. Now a quad within 10 px of the truth's corners (8.8 px:
+    // the detector closes the chamfer as a corner; the pipeline's edge fit takes it from there,
+    // and the bench reports the label with its own outline).
+    const auto [scene, left, right] = detect_bench_scene(testing::RigGeometry::close(), 1010);
+    const auto& dim = visible_label(scene, 7);
+    REQUIRE(dim.pose.cut_corner);
+    const LabelQuad* found = best_quad(left, dim.pose.corners_left_px);
+    REQUIRE(found != nullptr);
+    CHECK(corner_gap(*found, dim.pose.corners_left_px) < 10.0);
+  }
+}
+
 // A quad must be brighter than its ring, so MSER's dark regions give no label: skipping that
 // pass leaves the quads as they were (to a thousandth of a pixel: which of a label's nested
 // regions is processed can change) and only drops regions (a scene of each geometry).
