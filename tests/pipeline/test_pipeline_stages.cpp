@@ -245,9 +245,7 @@ TEST_CASE("detector finds a dim label on an unevenly lit box", "[pipeline]") {
     const auto [scene, left, right] = detect_bench_scene(testing::RigGeometry::close(), 1010);
     const auto& dim = visible_label(scene, 7);
     REQUIRE(dim.pose.cut_corner);
-    const LabelQuad* found = best_quad(left, dim.pose.corners_left_px);
-    REQUIRE(found != nullptr);
-    CHECK(corner_gap(*found, dim.pose.corners_left_px) < 10.0);
+    CHECK(quad_gap(left, dim.pose.corners_left_px) < 10.0);
   }
 }
 
