@@ -273,9 +273,13 @@ bool point_in_quad(const std::array<cv::Point2d, 4>& c, const cv::Point2d& p) {
   return true;
 }
 
-// Width of the band just inside a host's outline that gives the box's own grey level.
-int inner_band_px(const cv::Rect& box) {
-  return std::max(3, static_cast<int>(0.08 * std::min(box.width, box.height)));
+// The pixels of `host` that find_inner_label_at() weighs: `mask`, the outline moved 2 px in
+// (clear of its blur), and `core`, that without the band just inside the outline whose grey is
+// the box's own level.
+void host_pixels(const Host& host, cv::Mat& mask, cv::Mat& core) {
+  cv::erode(host.mask, mask, cv::Mat(), cv::Point(-1, -1), 2);
+  const int band = std::max(3, static_cast<int>(0.08 * std::min(host.box.width, host.box.height)));
+  cv::erode(mask, core, cv::Mat(), cv::Point(-1, -1), band);
 }
 
 // A box top that carries a label is itself a bright convex quad, and at detection resolution a
@@ -291,14 +295,12 @@ bool find_inner_label_at(const cv::Mat& gray, const Host& host, const DetectionO
   if (paper_over_band != nullptr) *paper_over_band = 0;
   const cv::Rect box = host.box;
   if (box.width < 8 || box.height < 8) return false;
-  cv::Mat mask;
-  cv::erode(host.mask, mask, cv::Mat(), cv::Point(-1, -1), 2);
   const cv::Mat roi = gray(box);
   // The box's own level from a band just inside its outline, the paper's from the bright end of
   // the interior; the threshold between them at `level`. (Otsu on the whole interior splits ink
   // from paper-and-cardboard instead when the label is densely printed.)
-  cv::Mat core;
-  cv::erode(mask, core, cv::Mat(), cv::Point(-1, -1), inner_band_px(box));
+  cv::Mat mask, core;
+  host_pixels(host, mask, core);
   std::array<int, 256> hist{}, ring_hist{};
   int n = 0, n_ring = 0;
   for (int y = 0; y < roi.rows; ++y) {
@@ -415,8 +417,7 @@ bool find_inner_label(const cv::Mat& gray, const Host& host, const DetectionOpti
   if (found || over_band < 0.5 * o.min_contrast) return found;
   const cv::Rect box = host.box;
   cv::Mat mask, core;
-  cv::erode(host.mask, mask, cv::Mat(), cv::Point(-1, -1), 2);
-  cv::erode(mask, core, cv::Mat(), cv::Point(-1, -1), inner_band_px(box));
+  host_pixels(host, mask, core);
   const cv::Mat roi = gray(box);
   // Least squares for grey = a + b x + c y over the band.
   cv::Matx33d normal = cv::Matx33d::zeros();
