@@ -24,7 +24,9 @@ struct LensDistortion {
   static Result<LensDistortion> from(const cv::Mat& dist, const char* key);
 
   /// Distorted normalised coordinates of (x, y) and their Jacobian (row-major d(xd, yd)/d(x, y)).
-  void apply(double x, double y, double& xd, double& yd, double J[4]) const {
+  /// Always inlined: the photometric refiner calls it for every sample of every iteration, and an
+  /// out-of-line call there spills every live register.
+  [[gnu::always_inline]] void apply(double x, double y, double& xd, double& yd, double J[4]) const {
     const double r2 = x * x + y * y, r4 = r2 * r2, r6 = r4 * r2;
     const double num = 1 + k1 * r2 + k2 * r4 + k3 * r6;
     const double den = 1 + k4 * r2 + k5 * r4 + k6 * r6;

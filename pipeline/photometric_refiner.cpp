@@ -117,6 +117,7 @@ struct Sample {
   double x, y;     // normalised left coordinates
   double left;     // left intensity at this level
   double xi, eta;  // position in the patch, about [-1, 1], for the gain gradient
+  cv::Vec3d Rm;    // R * (x, y, 1): the part of the right ray that the plane does not change
 };
 
 struct Camera {
@@ -154,14 +155,17 @@ Accumulation accumulate(const Problem& pb, const std::vector<Sample>& samples, c
   const double inv_scale = 1.0 / lv.scale;
   const double a = theta[0] / pb.fb, b = theta[1] / pb.fb, c = theta[2] / pb.fb;
   const cv::Matx33d& K = pb.right->K;
-  Eigen::Matrix<double, kParams, 1> J;
+  // H's upper triangle row by row, and g, in plain arrays the loops below update fully unrolled:
+  // through Eigen's matrices the compiler kept a loop with every element loaded and stored.
+  double h[kParams * (kParams + 1) / 2] = {};
+  double g[kParams] = {};
   for (const Sample& s : samples) {
     const double w = a * s.x + b * s.y + c;  // inverse depth (1/mm)
     if (!(w > 0)) continue;
     // Homogeneous right ray R*m + T*w for m = (x, y, 1): exact for any plane.
-    const double n0 = pb.R(0, 0) * s.x + pb.R(0, 1) * s.y + pb.R(0, 2) + pb.T[0] * w;
-    const double n1 = pb.R(1, 0) * s.x + pb.R(1, 1) * s.y + pb.R(1, 2) + pb.T[1] * w;
-    const double n2 = pb.R(2, 0) * s.x + pb.R(2, 1) * s.y + pb.R(2, 2) + pb.T[2] * w;
+    const double n0 = s.Rm[0] + pb.T[0] * w;
+    const double n1 = s.Rm[1] + pb.T[1] * w;
+    const double n2 = s.Rm[2] + pb.T[2] * w;
     if (!(n2 > 1e-6)) continue;
     const double xr = n0 / n2, yr = n1 / n2;
     double xd, yd, Jd[4];
@@ -191,21 +195,29 @@ Accumulation accumulate(const Problem& pb, const std::vector<Sample>& samples, c
 
     const double gain = theta[3] + theta[4] * s.xi + theta[5] * s.eta;
     const double r = ir - gain * s.left - theta[6];
-    J << dr_dw * s.x, dr_dw * s.y, dr_dw, -s.left, -s.left * s.xi, -s.left * s.eta, -1.0;
+    const double J[kParams] = {dr_dw * s.x,    dr_dw * s.y,     dr_dw, -s.left,
+                               -s.left * s.xi, -s.left * s.eta, -1.0};
     const double ar = std::abs(r);
     const double wt = ar <= pb.huber_k ? 1.0 : pb.huber_k / ar;
     // Upper triangle by hand: Eigen's rankUpdate on a fixed 7x7 costs several times more here.
+    int e = 0;
+#pragma GCC unroll 7
     for (int i = 0; i < kParams; ++i) {
       const double wj = wt * J[i];
-      for (int k = i; k < kParams; ++k) acc.H(i, k) += wj * J[k];
-      acc.g[i] += wj * r;
+#pragma GCC unroll 7
+      for (int k = i; k < kParams; ++k) h[e++] += wj * J[k];
+      g[i] += wj * r;
     }
     acc.cost += ar <= pb.huber_k ? 0.5 * r * r : pb.huber_k * (ar - 0.5 * pb.huber_k);
     acc.weighted_ss += wt * r * r;
     acc.weight_sum += wt;
     ++acc.n;
   }
-  acc.H = acc.H.selfadjointView<Eigen::Upper>();
+  int e = 0;
+  for (int i = 0; i < kParams; ++i) {
+    for (int k = i; k < kParams; ++k) acc.H(i, k) = acc.H(k, i) = h[e++];
+    acc.g[i] = g[i];
+  }
   return acc;
 }
 
@@ -421,8 +433,15 @@ PlaneRefinement refine_plane_photometric(const cv::Mat& left_gray, const cv::Mat
     std::vector<Sample> samples(px.size());
     double mean_left = 0;
     for (size_t i = 0; i < px.size(); ++i) {
-      samples[i] = Sample{norm[i].x, norm[i].y, values[i], (px[i].x - roi_centre.x) / roi_half,
-                          (px[i].y - roi_centre.y) / roi_half};
+      const double x = norm[i].x, y = norm[i].y;
+      const cv::Matx33d& R = pb.R;
+      samples[i] = Sample{x,
+                          y,
+                          values[i],
+                          (px[i].x - roi_centre.x) / roi_half,
+                          (px[i].y - roi_centre.y) / roi_half,
+                          {R(0, 0) * x + R(0, 1) * y + R(0, 2), R(1, 0) * x + R(1, 1) * y + R(1, 2),
+                           R(2, 0) * x + R(2, 1) * y + R(2, 2)}};
       mean_left += values[i];
     }
     mean_left /= static_cast<double>(px.size());
