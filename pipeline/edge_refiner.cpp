@@ -108,10 +108,11 @@ void ideal_to_raw(const std::vector<cv::Point2d>& ideal, const CameraModel& cam,
   cv::projectPoints(rays, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), cam.K, cam.dist, raw);
 }
 
-// Samples profiles across the side a->b (ideal pixels) and fits a line to their edge points.
+// Samples profiles across the side a->b (ideal pixels) and fits a line to their edge points;
+// with `measure_blur`, also the edge's blur (only the last pass's is used).
 EdgeFit fit_edge(const cv::Mat& gray, const CameraModel& cam, const cv::Point2d& a,
                  const cv::Point2d& b, const cv::Point2d& inside, double half_width_px,
-                 const EdgeRefinerOptions& opt, bool strongest = false) {
+                 const EdgeRefinerOptions& opt, bool measure_blur, bool strongest = false) {
   EdgeFit fit;
   const cv::Point2d ab = b - a;
   const double len = std::hypot(ab.x, ab.y);
@@ -143,14 +144,11 @@ EdgeFit fit_edge(const cv::Mat& gray, const CameraModel& cam, const cv::Point2d&
   }
   std::vector<cv::Point2d> ends;
   ideal_to_raw(ideal, cam, ends);
-  std::vector<cv::Point2d> raw(static_cast<size_t>(profiles) * steps);
-  for (int p = 0; p < profiles; ++p) {
-    const cv::Point2d lo = ends[3 * p], mid = ends[3 * p + 1], hi = ends[3 * p + 2];
-    const cv::Point2d d1 = 0.5 * (hi - lo), d2 = 0.5 * (hi + lo) - mid;
-    for (int k = -half_steps; k <= half_steps; ++k) {
-      const double u = static_cast<double>(k) / half_steps;
-      raw[static_cast<size_t>(p) * steps + (k + half_steps)] = mid + u * d1 + u * u * d2;
-    }
+  // The parabola's parameter at each step, the same for every profile.
+  std::vector<double> us(steps), uus(steps);
+  for (int k = -half_steps; k <= half_steps; ++k) {
+    us[k + half_steps] = static_cast<double>(k) / half_steps;
+    uus[k + half_steps] = us[k + half_steps] * us[k + half_steps];
   }
 
   // Derivative profiles (grey levels per px) across the edge, one row per profile.
@@ -159,8 +157,10 @@ EdgeFit fit_edge(const cv::Mat& gray, const CameraModel& cam, const cv::Point2d&
   std::vector<char> valid(profiles, 1);
   std::vector<double> values(steps);
   for (int p = 0; p < profiles; ++p) {
+    const cv::Point2d lo = ends[3 * p], mid = ends[3 * p + 1], hi = ends[3 * p + 2];
+    const cv::Point2d d1 = 0.5 * (hi - lo), d2 = 0.5 * (hi + lo) - mid;
     for (int k = 0; k < steps && valid[p]; ++k) {
-      const cv::Point2d& q = raw[static_cast<size_t>(p) * steps + k];
+      const cv::Point2d q = mid + us[k] * d1 + uus[k] * d2;
       if (!sample_bilinear<std::uint8_t>(gray, q.x, q.y, values[k])) valid[p] = 0;
     }
     if (!valid[p]) continue;
@@ -279,6 +279,7 @@ EdgeFit fit_edge(const cv::Mat& gray, const CameraModel& cam, const cv::Point2d&
   fit.on_line = on_line;
   fit.profiles = profiles;
   fit.rms_px = std::sqrt(ss / n);
+  if (!measure_blur) return fit;
 
   // Mean derivative profile aligned on the fitted line; its second moment is the edge blur.
   // Offsets are measured along the profile normal, which is the line normal to first order.
@@ -359,10 +360,11 @@ QuadRefinement refine_quad_edges(const cv::Mat& gray, const std::array<cv::Point
   const double half_widths[3] = {options.search_px,
                                  std::min(options.search_px, std::max(1.5, options.search_px / 2)),
                                  std::min(options.search_px, 1.5)};
-  for (const double half : half_widths) {
+  for (const double& half : half_widths) {
+    const bool last = &half == &half_widths[2];
     const cv::Point2d centre = 0.25 * (ideal[0] + ideal[1] + ideal[2] + ideal[3]);
     for (int i = 0; i < 4; ++i) {
-      fits[i] = fit_edge(gray, cam, ideal[i], ideal[(i + 1) % 4], centre, half, options);
+      fits[i] = fit_edge(gray, cam, ideal[i], ideal[(i + 1) % 4], centre, half, options, last);
       // A corner found at reduced resolution a few pixels off can put the box's own edge, just
       // outside the label and weaker, into part of the first band: the outermost edges then mix
       // the two and the side comes out tilted and weak. Each profile's strongest rising edge is
@@ -370,7 +372,7 @@ QuadRefinement refine_quad_edges(const cv::Mat& gray, const std::array<cv::Point
       if (half == half_widths[0] &&
           (!fits[i].ok || fits[i].on_line < kWeakSideSupport * fits[i].profiles)) {
         const EdgeFit strong =
-            fit_edge(gray, cam, ideal[i], ideal[(i + 1) % 4], centre, half, options, true);
+            fit_edge(gray, cam, ideal[i], ideal[(i + 1) % 4], centre, half, options, last, true);
         if (strong.ok && (!fits[i].ok || strong.on_line > fits[i].on_line)) fits[i] = strong;
       }
       if (!fits[i].ok) {
