@@ -148,6 +148,13 @@ struct Accumulation {
   int n = 0;
 };
 
+// std::lround(x) for 0 <= x < 2^31 (half rounds up), inline: the library call was 0.6 % of a
+// pair's CPU in accumulate(). x - t is exact there.
+int round_non_negative(double x) {
+  const int t = static_cast<int>(x);
+  return t + (x - t >= 0.5 ? 1 : 0);
+}
+
 // Residual r = I_right(warp) - (gain + gx*xi + gy*eta) * I_left - offset, and its Jacobian.
 Accumulation accumulate(const Problem& pb, const std::vector<Sample>& samples, const Vec7& theta) {
   Accumulation acc;
@@ -178,8 +185,8 @@ Accumulation accumulate(const Problem& pb, const std::vector<Sample>& samples, c
     if (!sample_bilinear3(lv.img_grad, lu, lv_, ir, gxr, gyr)) continue;
     if (pb.saturated) {
       // Inside the mask: level 0 samples lie within the region (sample_bilinear above).
-      const int iu = static_cast<int>(std::lround(u)) - pb.right_origin.x,
-                iv = static_cast<int>(std::lround(v)) - pb.right_origin.y;
+      const int iu = round_non_negative(u) - pb.right_origin.x,
+                iv = round_non_negative(v) - pb.right_origin.y;
       if (iu >= 0 && iv >= 0 && iu < pb.saturated->cols && iv < pb.saturated->rows &&
           pb.saturated->at<std::uint8_t>(iv, iu))
         continue;
