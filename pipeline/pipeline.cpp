@@ -247,6 +247,56 @@ bool transfer_corners(const StereoCalibration& c, const Plane& plane,
   return true;
 }
 
+// Normalised coordinates to pixels of an ideal camera (the camera matrix alone, no distortion).
+cv::Point2d to_pixels(const cv::Matx33d& M, const cv::Point2d& n) {
+  return cv::Point2d(M(0, 0) * n.x + M(0, 1) * n.y + M(0, 2), M(1, 1) * n.y + M(1, 2));
+}
+
+// The median offset (right - left, pixels) of a pair's matched points.
+cv::Point2d median_offset(const std::vector<cv::Point2d>& disp) {
+  std::vector<double> dx, dy;
+  for (const auto& d : disp) {
+    dx.push_back(d.x);
+    dy.push_back(d.y);
+  }
+  std::nth_element(dx.begin(), dx.begin() + dx.size() / 2, dx.end());
+  std::nth_element(dy.begin(), dy.begin() + dy.size() / 2, dy.end());
+  return cv::Point2d(dx[dx.size() / 2], dy[dy.size() / 2]);
+}
+
+// Corner correspondence: the cyclic shift s that best explains `offset`, left corner k pairing
+// with right corner (k + s) % 4.
+int corner_shift(const LabelQuad& l, const LabelQuad& r, const cv::Point2d& offset) {
+  int shift = 0;
+  double best = 1e300;
+  for (int s = 0; s < 4; ++s) {
+    double cost = 0;
+    for (int k = 0; k < 4; ++k) {
+      const cv::Point2d e = l.corners_px[k] + offset - r.corners_px[(k + s) % 4];
+      cost += e.dot(e);
+    }
+    if (cost < best) {
+      best = cost;
+      shift = s;
+    }
+  }
+  return shift;
+}
+
+// Corner pairs (left and right normalised corners k) further than max_px from their epipolar
+// lines.
+int corners_off_epipolar(const StereoCalibration& c, const cv::Matx33d& F,
+                         const std::array<cv::Point2d, 4>& left_norm,
+                         const std::array<cv::Point2d, 4>& right_norm, double max_px) {
+  int n = 0;
+  for (int k = 0; k < 4; ++k)
+    n +=
+        epipolar_error_px(F, to_pixels(c.M1, left_norm[k]), to_pixels(c.M2, right_norm[k])) > max_px
+            ? 1
+            : 0;
+  return n;
+}
+
 }  // namespace
 
 struct Pipeline::Impl {
@@ -355,36 +405,63 @@ StereoMatches Pipeline::Impl::match_fast(const cv::Mat& lg, const cv::Mat& rg,
   for (const auto& q : lq) lquads.push_back(q.quad);
   for (const auto& q : rq) rquads.push_back(q.quad);
   StereoMatches sm;
-  // Outlines of four whole sides and no cut corner are paired by tracking corners of their
-  // print; the others, and what tracking leaves unpaired, by SIFT. An outline with a weak side
-  // or a cut corner may be another outline than the label's (its box, a piece of it, an
-  // occluder's corner taken for a chamfer) or sit off the label: started from its centroid,
-  // tracks still find the label's print and pair it, and such pairs, which SIFT did not make,
-  // gave answers 3-10 mm off (bench seed 2).
-  auto whole = [this](const RefinedQuad& q) {
-    if (!options.matching.track_corners || !q.edges_fitted || q.quad.cut_corner) return false;
+  // Outlines of four whole sides are paired by tracking corners of their print, those with a
+  // cut corner against those with one, the others against the others; the rest, and what
+  // tracking leaves unpaired, by SIFT. An outline with a weak side may be another outline than
+  // the label's (its box, a piece of it) or sit off the label: started from its centroid, tracks
+  // still find the label's print and pair it, and such pairs, which SIFT did not make, gave
+  // answers 3-10 mm off (bench seed 2).
+  auto whole = [this](const RefinedQuad& q, bool cut) {
+    if (!options.matching.track_corners || !q.edges_fitted || q.quad.cut_corner != cut)
+      return false;
     for (int k = 0; k < 4; ++k)
       if (q.weak_side[k]) return false;
     return true;
   };
   // The outlines tracked of one image: their indices and their quads.
-  auto pick_whole = [&whole](const std::vector<RefinedQuad>& qs, std::vector<int>& index,
+  auto pick_whole = [&whole](const std::vector<RefinedQuad>& qs, bool cut, std::vector<int>& index,
                              std::vector<LabelQuad>& quads) {
     for (int i = 0; i < static_cast<int>(qs.size()); ++i)
-      if (whole(qs[i])) {
+      if (whole(qs[i], cut)) {
         index.push_back(i);
         quads.push_back(qs[i].quad);
       }
   };
-  std::vector<int> tl, tr;
-  std::vector<LabelQuad> tlq, trq;
-  pick_whole(lq, tl, tlq);
-  pick_whole(rq, tr, trq);
-  sm = track_labels(lg, rg, tlq, trq, calib, options.matching, options.threads);
-  for (auto& p : sm.pairs) {
-    p.left = tl[p.left];
-    p.right = tr[p.right];
+  // An occluder's corner taken for a chamfer lies at another depth than the label, so the
+  // corner pairs as found are off their epipolar lines. Paired by SIFT, such an outline was
+  // dropped in reconstruct() (two or more corner pairs off their lines): SIFT's plane, from fewer
+  // matches, could not carry the outline onto consistent corners. The tracks' plane could, onto
+  // the wrong outline, 6-10 mm off (bench seeds 1, 2, 6 and 9). An outline with a cut corner
+  // whose corner pairs disagree so is left to SIFT, as before tracking took cut corners.
+  const cv::Matx33d F = calib.fundamental();
+  auto corners_agree = [&](const LabelPair& p) {
+    std::vector<cv::Point2d> disp;
+    for (const auto& m : p.matches) disp.push_back(m.right_px - m.left_px);
+    if (disp.empty()) return false;
+    const int shift = corner_shift(lq[p.left].quad, rq[p.right].quad, median_offset(disp));
+    std::array<cv::Point2d, 4> right_norm{};
+    for (int k = 0; k < 4; ++k) right_norm[k] = rq[p.right].normalised[(k + shift) % 4];
+    return corners_off_epipolar(calib, F, lq[p.left].normalised, right_norm,
+                                options.reconstruction.max_corner_transfer_px) < 2;
+  };
+  for (const bool cut : {false, true}) {
+    std::vector<int> tl, tr;
+    std::vector<LabelQuad> tlq, trq;
+    pick_whole(lq, cut, tl, tlq);
+    pick_whole(rq, cut, tr, trq);
+    if (tlq.empty() || trq.empty()) continue;
+    StereoMatches t = track_labels(lg, rg, tlq, trq, calib, options.matching, options.threads);
+    for (auto& p : t.pairs) {
+      p.left = tl[p.left];
+      p.right = tr[p.right];
+      if (cut && !corners_agree(p)) continue;
+      sm.pairs.push_back(std::move(p));
+    }
+    sm.candidate_matches += t.candidate_matches;
+    sm.epipolar_rejected += t.epipolar_rejected;
   }
+  auto by_left = [](const LabelPair& a, const LabelPair& b) { return a.left < b.left; };
+  std::sort(sm.pairs.begin(), sm.pairs.end(), by_left);
   // Left labels tracking did not pair go to SIFT.
   std::vector<char> lpaired(lquads.size(), 0);
   for (const auto& p : sm.pairs) lpaired[p.left] = 1;
@@ -413,8 +490,7 @@ StereoMatches Pipeline::Impl::match_fast(const cv::Mat& lg, const cv::Mat& rg,
       p.right = cand[p.right];
       if (!taken[p.right]) sm.pairs.push_back(std::move(p));
     }
-    std::sort(sm.pairs.begin(), sm.pairs.end(),
-              [](const LabelPair& a, const LabelPair& b) { return a.left < b.left; });
+    std::sort(sm.pairs.begin(), sm.pairs.end(), by_left);
   }
   return sm;
 }
@@ -545,27 +621,7 @@ bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const Ref
   }
 
   // Corner correspondence: the cyclic shift that best explains the features' median offset.
-  std::vector<double> dx, dy;
-  for (const auto& d : disp) {
-    dx.push_back(d.x);
-    dy.push_back(d.y);
-  }
-  std::nth_element(dx.begin(), dx.begin() + dx.size() / 2, dx.end());
-  std::nth_element(dy.begin(), dy.begin() + dy.size() / 2, dy.end());
-  const cv::Point2d offset(dx[dx.size() / 2], dy[dy.size() / 2]);
-  int shift = 0;
-  double best = 1e300;
-  for (int s = 0; s < 4; ++s) {
-    double cost = 0;
-    for (int k = 0; k < 4; ++k) {
-      const cv::Point2d e = lq.quad.corners_px[k] + offset - rq.quad.corners_px[(k + s) % 4];
-      cost += e.dot(e);
-    }
-    if (cost < best) {
-      best = cost;
-      shift = s;
-    }
-  }
+  const int shift = corner_shift(lq.quad, rq.quad, median_offset(disp));
   std::array<cv::Point2d, 4> right_px{}, right_norm{};
   double right_blur = rq.edge_blur_px;  // of the right outline as it stands
   std::array<bool, 4> right_weak{};     // right side k pairs with left side k
@@ -583,19 +639,11 @@ bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const Ref
     // another depth: that corner pair breaks the epipolar constraint, the four triangulated
     // corners stop being a planar rectangle, or they leave the feature plane.
     const cv::Matx33d F = calib.fundamental();
-    auto to_pixels = [](const cv::Matx33d& M, const cv::Point2d& n) {
-      return cv::Point2d(M(0, 0) * n.x + M(0, 1) * n.y + M(0, 2), M(1, 1) * n.y + M(1, 2));
-    };
     // Corner pairs (left and right normalised corners k) off their epipolar lines.
     auto count_bad = [&](const std::array<cv::Point2d, 4>& left_norm,
                          const std::array<cv::Point2d, 4>& right_normalised) {
-      int n = 0;
-      for (int k = 0; k < 4; ++k) {
-        const cv::Point2d l_px = to_pixels(calib.M1, left_norm[k]);
-        const cv::Point2d r_px = to_pixels(calib.M2, right_normalised[k]);
-        n += epipolar_error_px(F, l_px, r_px) > o.reconstruction.max_corner_transfer_px ? 1 : 0;
-      }
-      return n;
+      return corners_off_epipolar(calib, F, left_norm, right_normalised,
+                                  o.reconstruction.max_corner_transfer_px);
     };
     // An outline found again in the other image must come out whole: inside it, every side at
     // kTransferredSideSupport. Where both images' detectors cut the same corner, the chamfer

@@ -265,6 +265,17 @@ TEST_CASE("pipeline: a side whose end is hidden in both images drops the label",
   check_bench_label_not_reported(RigGeometry::paper(), 4001, 12);
 }
 
+// Bench scene 6 of seed 2 and scene 12 of seed 6 (paper geometry), labels 10 and 6: 68 x 55 and
+// 108 x 60 mm, 12 and 20 % hidden in the left image by a box whose corner the detectors took for a
+// chamfer. Tracked as outlines with a cut corner, their corner pairs were off their epipolar
+// lines as found, and the tracks' plane carried the outlines onto consistent ones: reported 10.1
+// and 10.4 mm off, 85 x 67 and 90 x 81 mm. Such a pair is left to SIFT.
+TEST_CASE("pipeline: a cut corner whose corner pairs are off their epipolar lines is not tracked",
+          "[pipeline][end_to_end]") {
+  check_bench_label_not_reported(RigGeometry::paper(), 2006, 10);
+  check_bench_label_not_reported(RigGeometry::paper(), 6012, 6);
+}
+
 // Bench scene 11 of seed 7 (close geometry), label 0: a box over one of its corners, so it is not
 // reported; a bright disc in a dark square of its print, 20 mm across, was. The edge refiner
 // finds no straight side on a disc, in either image; such an outline fell back to the detector's
