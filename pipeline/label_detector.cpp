@@ -290,17 +290,16 @@ void host_pixels(const Host& host, cv::Mat& mask, cv::Mat& core) {
 // the outline: near 0 for a label, the label's contrast for a box. Each of kInnerLabelLevels in
 // turn places the threshold until one finds the label. `host` is a kept quad, or a region whose
 // outline is no quad.
-bool find_inner_label_at(const cv::Mat& gray, const Host& host, const DetectionOptions& o,
-                         int close_px, LabelQuad& inner, double* paper_over_band) {
+// `mask` and `core` are host_pixels(host).
+bool find_inner_label_at(const cv::Mat& gray, const Host& host, const cv::Mat& mask,
+                         const cv::Mat& core, const DetectionOptions& o, int close_px,
+                         LabelQuad& inner, double* paper_over_band) {
   if (paper_over_band != nullptr) *paper_over_band = 0;
   const cv::Rect box = host.box;
-  if (box.width < 8 || box.height < 8) return false;
   const cv::Mat roi = gray(box);
   // The box's own level from a band just inside its outline, the paper's from the bright end of
   // the interior; the threshold between them at `level`. (Otsu on the whole interior splits ink
   // from paper-and-cardboard instead when the label is densely printed.)
-  cv::Mat mask, core;
-  host_pixels(host, mask, core);
   std::array<int, 256> hist{}, ring_hist{};
   int n = 0, n_ring = 0;
   for (int y = 0; y < roi.rows; ++y) {
@@ -411,13 +410,16 @@ bool find_inner_label_at(const cv::Mat& gray, const Host& host, const DetectionO
 // band's mean kept), and the search is made once more on that.
 bool find_inner_label(const cv::Mat& gray, const Host& host, const DetectionOptions& o,
                       int close_px, LabelQuad& inner, double* paper_over_band = nullptr) {
-  double over_band = 0;
-  const bool found = find_inner_label_at(gray, host, o, close_px, inner, &over_band);
-  if (paper_over_band != nullptr) *paper_over_band = over_band;
-  if (found || over_band < 0.5 * o.min_contrast) return found;
+  if (paper_over_band != nullptr) *paper_over_band = 0;
   const cv::Rect box = host.box;
+  if (box.width < 8 || box.height < 8) return false;
+  // The same pixels for both searches: the host's outline and box size do not change.
   cv::Mat mask, core;
   host_pixels(host, mask, core);
+  double over_band = 0;
+  const bool found = find_inner_label_at(gray, host, mask, core, o, close_px, inner, &over_band);
+  if (paper_over_band != nullptr) *paper_over_band = over_band;
+  if (found || over_band < 0.5 * o.min_contrast) return found;
   const cv::Mat roi = gray(box);
   // Least squares for grey = a + b x + c y over the band.
   cv::Matx33d normal = cv::Matx33d::zeros();
@@ -447,7 +449,7 @@ bool find_inner_label(const cv::Mat& gray, const Host& host, const DetectionOpti
   Host local = host;
   local.box = cv::Rect(0, 0, box.width, box.height);
   double ignored = 0;
-  if (!find_inner_label_at(flat, local, o, close_px, inner, &ignored)) return false;
+  if (!find_inner_label_at(flat, local, mask, core, o, close_px, inner, &ignored)) return false;
   const cv::Point2d shift(box.x, box.y);
   for (auto& p : inner.corners_px) p += shift;
   inner.centroid_px += shift;
