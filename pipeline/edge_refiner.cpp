@@ -360,8 +360,9 @@ QuadRefinement refine_quad_edges(const cv::Mat& gray, const std::array<cv::Point
   const double half_widths[3] = {options.search_px,
                                  std::min(options.search_px, std::max(1.5, options.search_px / 2)),
                                  std::min(options.search_px, 1.5)};
-  for (const double& half : half_widths) {
-    const bool last = &half == &half_widths[2];
+  for (int pass = 0; pass < 3; ++pass) {
+    const double half = half_widths[pass];
+    const bool last = pass == 2;
     const cv::Point2d centre = 0.25 * (ideal[0] + ideal[1] + ideal[2] + ideal[3]);
     for (int i = 0; i < 4; ++i) {
       fits[i] = fit_edge(gray, cam, ideal[i], ideal[(i + 1) % 4], centre, half, options, last);
