@@ -39,6 +39,8 @@ struct PhotometricRefinerOptions {
   /// label sits close to it) are left out.
   double ring_px = 6;
   /// Gaussian pre-smoothing of both images at the finest level (px); fights interpolation bias.
+  /// From 0.7 px on, the finest level is sampled on a quincunx grid (every other pixel), which
+  /// that smoothing leaves nothing to add to.
   double presmooth_sigma = 1.0;
   /// Estimate each camera's edge blur from the label outline and blur the sharper patch to match.
   bool estimate_blur = true;
@@ -72,8 +74,8 @@ struct PlaneRefinement {
   std::string message;
   PlaneInLeft plane;  ///< refined plane (the initial one when ok=false)
   double rms_grey = 0;
-  int iterations = 0;                          ///< total over all levels
-  int pixels = 0;                              ///< pixels used at the finest level
+  int iterations = 0;  ///< total over all levels
+  int pixels = 0;      ///< pixels used at the finest level (those its quincunx samples stand for)
   double gain = 1, offset = 0;                 ///< right ~ gain * left + offset at convergence
   double blur_left_px = 0, blur_right_px = 0;  ///< estimated edge blur sigma (0: not estimated)
   double depth_change_mm = 0;  ///< refined minus initial depth at the label centre ray

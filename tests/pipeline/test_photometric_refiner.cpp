@@ -79,6 +79,44 @@ TEST_CASE("photometric refiner converges at 0.85 m with a 100 mm baseline") {
   check_convergence(100, 850, 2.5, 0.05, 0.1, 0.2);
 }
 
+TEST_CASE("photometric refiner: quincunx samples of the finest level do as well as every pixel") {
+  // From presmooth_sigma 0.7 px on, the finest level is sampled every other pixel; just under it,
+  // every pixel. Both count the same label pixels, and the samples' planes are as accurate.
+  double sum_mm[2] = {0, 0}, sum_deg[2] = {0, 0};
+  const int seeds = 4;
+  for (int seed = 1; seed <= seeds; ++seed) {
+    refine_test::LabelSceneSpec spec;
+    spec.seed = static_cast<std::uint64_t>(seed);
+    spec.baseline_mm = 100;
+    spec.noise_sigma = 2.5;
+    spec.centre_mm = cv::Vec3d(130, -80, 850);
+    spec.tilt_deg = 10.0 * seed;
+    spec.in_plane_deg = 20 + 30.0 * seed;
+    const auto scene = refine_test::render_label_scene(spec);
+    const auto initial = perturbed_plane(scene, 20, 5);
+    labelpose::PhotometricRefinerOptions every_pixel, quincunx;
+    every_pixel.presmooth_sigma = 0.69;
+    quincunx.presmooth_sigma = 0.7;
+    const auto a = labelpose::refine_plane_photometric(scene.left, scene.right, scene.calib,
+                                                       scene.corners_left_px, initial, every_pixel);
+    const auto b = labelpose::refine_plane_photometric(scene.left, scene.right, scene.calib,
+                                                       scene.corners_left_px, initial, quincunx);
+    REQUIRE(a.ok);
+    REQUIRE(b.ok);
+    const PlaneError ea = plane_error(scene, a.plane), eb = plane_error(scene, b.plane);
+    std::printf("seed %d every pixel: %.4f mm %.4f deg, %d px; quincunx: %.4f mm %.4f deg, %d px\n",
+                seed, ea.centre_mm, ea.normal_deg, a.pixels, eb.centre_mm, eb.normal_deg, b.pixels);
+    CHECK(std::abs(b.pixels - a.pixels) < 0.03 * a.pixels);
+    sum_mm[0] += ea.centre_mm;
+    sum_mm[1] += eb.centre_mm;
+    sum_deg[0] += ea.normal_deg;
+    sum_deg[1] += eb.normal_deg;
+  }
+  CHECK(sum_mm[1] / seeds < 0.05);
+  CHECK(sum_mm[1] < 1.3 * sum_mm[0] + 0.01 * seeds);
+  CHECK(sum_deg[1] < 1.3 * sum_deg[0] + 0.02 * seeds);
+}
+
 TEST_CASE("photometric refiner leaves out the box's edge: a box ending 8 mm past the label") {
   // At 1.5 m the 6 px ring is 9 mm wide; with the blur it reaches past an 8 mm margin to the
   // floor 150 mm behind. With those pixels in: 0.36, 0.09 and 1.02 mm off.
