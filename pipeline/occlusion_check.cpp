@@ -19,6 +19,12 @@ constexpr double kSmoothSigmaPx = 1.0;
 constexpr int kPadPx = 4;
 // Fewer pixels seen by both cameras than this, and the check says nothing.
 constexpr int kMinPixels = 64;
+// The label is compared on a quincunx grid, every other pixel in a checkerboard: after the
+// kSmoothSigmaPx smoothing, neighbouring pixels' residuals are correlated, and what hides part of a
+// label hides a stretch of many pixels. Each sample stands for two pixels. On bench seeds 1-9,
+// both geometries, no true positive changed; two labels partly hidden (5-7 % and 0.9 % of their
+// pixels), which had passed the check near its bar, now fail it (docs/performance.md, stop 22).
+constexpr int kPixelsPerSample = 2;
 // Pixels this bright in either image are left out: a specular highlight differs between the
 // cameras without anything in front of the label.
 constexpr float kClippedGrey = 250;
@@ -59,7 +65,7 @@ OcclusionCheck check_occlusion(const cv::Mat& left_gray, const cv::Mat& right_gr
   std::vector<cv::Point> px;
   std::vector<int> quarter;
   for (int y = box.y; y < box.br().y; ++y) {
-    for (int x = box.x; x < box.br().x; ++x) {
+    for (int x = box.x + ((box.x + y) & 1); x < box.br().x; x += kPixelsPerSample) {
       const cv::Vec3d h = to_label * cv::Vec3d(x, y, 1.0);
       if (!(std::abs(h[2]) > 1e-12)) continue;
       const double u = h[0] / h[2], v = h[1] / h[2];
@@ -68,7 +74,7 @@ OcclusionCheck check_occlusion(const cv::Mat& left_gray, const cv::Mat& right_gr
       quarter.push_back(u < 0.5 ? (v < 0.5 ? 0 : 3) : (v < 0.5 ? 1 : 2));
     }
   }
-  if (static_cast<int>(px.size()) < kMinPixels) return out;
+  if (kPixelsPerSample * static_cast<int>(px.size()) < kMinPixels) return out;
 
   std::vector<cv::Point2d> norm;
   if (left_rays != nullptr && left_rays->image_size() == left_gray.size()) {
@@ -88,7 +94,7 @@ OcclusionCheck check_occlusion(const cv::Mat& left_gray, const cv::Mat& right_gr
     in_right.emplace_back(X[0], X[1], X[2]);
     kept.push_back(static_cast<int>(i));
   }
-  if (static_cast<int>(in_right.size()) < kMinPixels) return out;
+  if (kPixelsPerSample * static_cast<int>(in_right.size()) < kMinPixels) return out;
   std::vector<cv::Point2d> rpx;
   cv::projectPoints(in_right, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), calib.M2, calib.D2, rpx);
 
@@ -128,7 +134,7 @@ OcclusionCheck check_occlusion(const cv::Mat& left_gray, const cv::Mat& right_gr
     q.push_back(quarter[kept[i]]);
   }
   const int n = static_cast<int>(a.size());
-  if (n < kMinPixels) return out;
+  if (kPixelsPerSample * n < kMinPixels) return out;
 
   // right = gain * left + offset, fitted on the pixels that agree (an occluded stretch would pull
   // a plain least-squares fit toward it): least squares, then refitted three times on the pixels
@@ -146,7 +152,7 @@ OcclusionCheck check_occlusion(const cv::Mat& left_gray, const cv::Mat& right_gr
       saa += a[i] * a[i];
       sab += a[i] * b[i];
     }
-    if (sw < kMinPixels) break;
+    if (kPixelsPerSample * sw < kMinPixels) break;
     const double var = saa - sa * sa / sw;
     if (var > 1e-6 * sw) {
       gain = (sab - sa * sb / sw) / var;
@@ -170,7 +176,7 @@ OcclusionCheck check_occlusion(const cv::Mat& left_gray, const cv::Mat& right_gr
     out.disagreeing[k] = count[k] > 0 ? static_cast<double>(bad[k]) / count[k] : 0;
     out.worst = std::max(out.worst, out.disagreeing[k]);
   }
-  out.pixels = n;
+  out.pixels = kPixelsPerSample * n;
   out.ok = true;
   return out;
 }

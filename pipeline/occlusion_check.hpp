@@ -24,7 +24,7 @@ struct OcclusionCheck {
   std::array<double, 4> disagreeing{};
   double worst = 0;       ///< the largest of `disagreeing`
   double noise_grey = 0;  ///< robust spread of the residual over the whole label
-  int pixels = 0;
+  int pixels = 0;         ///< label pixels compared (those its quincunx samples stand for)
 };
 
 /// `corners_left_px`: the label's four corners in the left image (distorted pixels, in order

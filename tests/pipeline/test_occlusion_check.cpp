@@ -2,6 +2,7 @@
 // The occlusion check on rendered labels with known planes: one seen whole, one partly under a
 // closer box, and the whole one again with a plane that is off.
 #include <catch2/catch.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "pipeline/occlusion_check.hpp"
 #include "tests/support/scene_renderer.hpp"
@@ -38,7 +39,12 @@ TEST_CASE("occlusion check: a label under a closer box disagrees, a whole one do
   const OcclusionCheck a = check_occlusion(scene.left, scene.right, scene.calib,
                                            whole.pose.corners_left_px, plane_of(whole), 30);
   REQUIRE(a.ok);
-  CHECK(a.pixels > 1000);
+  // Every pixel inside the outline but for a 2 px inset is compared, or stood for by a sample.
+  std::vector<cv::Point2f> outline(whole.pose.corners_left_px.begin(),
+                                   whole.pose.corners_left_px.end());
+  const double area = cv::contourArea(outline);
+  CHECK(a.pixels > 0.8 * area);
+  CHECK(a.pixels < area);
   CHECK(a.worst < 0.02);
   CHECK(a.noise_grey < 6);
 
