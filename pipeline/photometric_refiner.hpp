@@ -39,8 +39,8 @@ struct PhotometricRefinerOptions {
   /// label sits close to it) are left out.
   double ring_px = 6;
   /// Gaussian pre-smoothing of both images at the finest level (px); fights interpolation bias.
-  /// From 0.7 px on, the finest level is sampled on a quincunx grid (every other pixel), which
-  /// that smoothing leaves nothing to add to.
+  /// From 0.7 px on, the finest level is sampled on a quincunx grid (every other pixel): after
+  /// that smoothing the pixels between add little (docs/refinement.md).
   double presmooth_sigma = 1.0;
   /// Estimate each camera's edge blur from the label outline and blur the sharper patch to match.
   bool estimate_blur = true;
