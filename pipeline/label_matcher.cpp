@@ -25,10 +25,6 @@ double angle_diff_deg(double a, double b) {
   return d > 180 ? 360 - d : d;
 }
 
-cv::Point2d to_px(const cv::Matx33d& M, const cv::Point2d& n) {
-  return {M(0, 0) * n.x + M(0, 1) * n.y + M(0, 2), M(1, 1) * n.y + M(1, 2)};
-}
-
 // Label mask shrunk toward the centroid so keypoints lie on the paper, not on the cardboard.
 void fill_label_mask(cv::Mat& mask, const LabelQuad& q, cv::Point offset, double shrink_px) {
   std::array<cv::Point, 4> pts{};
@@ -345,7 +341,8 @@ StereoMatches match_labels(const std::vector<LabelQuad>& left_quads,
       m.left_px = cv::Point2d(lf.keypoints[q].pt.x, lf.keypoints[q].pt.y);
       m.right_px =
           cv::Point2d(right_features[j].keypoints[k].pt.x, right_features[j].keypoints[k].pt.y);
-      m.epipolar_px = epipolar_error_px(F, to_px(calib.M1, m.left), to_px(calib.M2, m.right));
+      m.epipolar_px = epipolar_error_px(F, normalised_to_px(calib.M1, m.left),
+                                        normalised_to_px(calib.M2, m.right));
       if (m.epipolar_px > options.epipolar_threshold_px) {
         ++ballot.epi_rej[i];
         continue;
@@ -473,7 +470,8 @@ StereoMatches track_labels(const cv::Mat& lg, const cv::Mat& rg,
         fm.right = r_und[m];
         fm.left_px = l_raw[which[m]];
         fm.right_px = r_raw[m];
-        fm.epipolar_px = epipolar_error_px(F, to_px(calib.M1, fm.left), to_px(calib.M2, fm.right));
+        fm.epipolar_px = epipolar_error_px(F, normalised_to_px(calib.M1, fm.left),
+                                           normalised_to_px(calib.M2, fm.right));
         if (fm.epipolar_px > options.epipolar_threshold_px) {
           ++ballot.epi_rej[i];
           continue;

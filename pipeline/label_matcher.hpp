@@ -88,4 +88,10 @@ std::vector<int> band_candidates(const std::vector<LabelQuad>& left_quads,
 double epipolar_error_px(const cv::Matx33d& F, const cv::Point2d& left_px,
                          const cv::Point2d& right_px);
 
+/// Normalised coordinates to undistorted pixels (the camera matrix M alone, no distortion), the
+/// points epipolar_error_px takes.
+inline cv::Point2d normalised_to_px(const cv::Matx33d& M, const cv::Point2d& n) {
+  return {M(0, 0) * n.x + M(0, 1) * n.y + M(0, 2), M(1, 1) * n.y + M(1, 2)};
+}
+
 }  // namespace labelpose

@@ -247,11 +247,6 @@ bool transfer_corners(const StereoCalibration& c, const Plane& plane,
   return true;
 }
 
-// Normalised coordinates to pixels of an ideal camera (the camera matrix alone, no distortion).
-cv::Point2d to_pixels(const cv::Matx33d& M, const cv::Point2d& n) {
-  return cv::Point2d(M(0, 0) * n.x + M(0, 1) * n.y + M(0, 2), M(1, 1) * n.y + M(1, 2));
-}
-
 // The median offset (right - left, pixels) of a pair's matched points.
 cv::Point2d median_offset(const std::vector<cv::Point2d>& disp) {
   std::vector<double> dx, dy;
@@ -290,10 +285,10 @@ int corners_off_epipolar(const StereoCalibration& c, const cv::Matx33d& F,
                          const std::array<cv::Point2d, 4>& right_norm, double max_px) {
   int n = 0;
   for (int k = 0; k < 4; ++k)
-    n +=
-        epipolar_error_px(F, to_pixels(c.M1, left_norm[k]), to_pixels(c.M2, right_norm[k])) > max_px
-            ? 1
-            : 0;
+    n += epipolar_error_px(F, normalised_to_px(c.M1, left_norm[k]),
+                           normalised_to_px(c.M2, right_norm[k])) > max_px
+             ? 1
+             : 0;
   return n;
 }
 
@@ -782,8 +777,8 @@ bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const Ref
     std::vector<cv::Point2d> Xc_left;  // the left normalised corner of each Xc
     int bad = 0;
     for (int k = 0; k < 4; ++k) {
-      const cv::Point2d l_px = to_pixels(calib.M1, lq.normalised[k]);
-      const cv::Point2d r_px = to_pixels(calib.M2, right_norm[k]);
+      const cv::Point2d l_px = normalised_to_px(calib.M1, lq.normalised[k]);
+      const cv::Point2d r_px = normalised_to_px(calib.M2, right_norm[k]);
       if (epipolar_error_px(F, l_px, r_px) > o.reconstruction.max_corner_transfer_px) {
         ++bad;
         continue;
