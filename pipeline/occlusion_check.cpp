@@ -25,6 +25,7 @@ constexpr int kMinPixels = 64;
 // both geometries, no true positive changed; two labels partly hidden (5-7 % and 0.9 % of their
 // pixels), which had passed the check near its bar, now fail it (docs/performance.md, stop 22).
 constexpr int kPixelsPerSample = 2;
+constexpr int kMinSamples = kMinPixels / kPixelsPerSample;
 // Pixels this bright in either image are left out: a specular highlight differs between the
 // cameras without anything in front of the label.
 constexpr float kClippedGrey = 250;
@@ -74,7 +75,7 @@ OcclusionCheck check_occlusion(const cv::Mat& left_gray, const cv::Mat& right_gr
       quarter.push_back(u < 0.5 ? (v < 0.5 ? 0 : 3) : (v < 0.5 ? 1 : 2));
     }
   }
-  if (kPixelsPerSample * static_cast<int>(px.size()) < kMinPixels) return out;
+  if (static_cast<int>(px.size()) < kMinSamples) return out;
 
   std::vector<cv::Point2d> norm;
   if (left_rays != nullptr && left_rays->image_size() == left_gray.size()) {
@@ -94,7 +95,7 @@ OcclusionCheck check_occlusion(const cv::Mat& left_gray, const cv::Mat& right_gr
     in_right.emplace_back(X[0], X[1], X[2]);
     kept.push_back(static_cast<int>(i));
   }
-  if (kPixelsPerSample * static_cast<int>(in_right.size()) < kMinPixels) return out;
+  if (static_cast<int>(in_right.size()) < kMinSamples) return out;
   std::vector<cv::Point2d> rpx;
   cv::projectPoints(in_right, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), calib.M2, calib.D2, rpx);
 
@@ -134,7 +135,7 @@ OcclusionCheck check_occlusion(const cv::Mat& left_gray, const cv::Mat& right_gr
     q.push_back(quarter[kept[i]]);
   }
   const int n = static_cast<int>(a.size());
-  if (kPixelsPerSample * n < kMinPixels) return out;
+  if (n < kMinSamples) return out;
 
   // right = gain * left + offset, fitted on the pixels that agree (an occluded stretch would pull
   // a plain least-squares fit toward it): least squares, then refitted three times on the pixels
@@ -152,7 +153,7 @@ OcclusionCheck check_occlusion(const cv::Mat& left_gray, const cv::Mat& right_gr
       saa += a[i] * a[i];
       sab += a[i] * b[i];
     }
-    if (kPixelsPerSample * sw < kMinPixels) break;
+    if (sw < kMinSamples) break;
     const double var = saa - sa * sa / sw;
     if (var > 1e-6 * sw) {
       gain = (sab - sa * sb / sw) / var;
