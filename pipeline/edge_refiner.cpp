@@ -36,6 +36,15 @@ constexpr double kCentroidPx = 1.25;
 constexpr double kSupportPx = 0.5;
 // An outline peak must reach this fraction of the strongest rising edge in its profile's band.
 constexpr double kOutlinePeakFraction = 0.35;
+// Or this fraction, where ink follows it: a falling edge at least as steep within kInkReachPx
+// further inside (paper into a frame line, a bar or text along the outline). Under dim light the
+// paper-cardboard step can be a fifth of the paper-ink step behind it (rendered: paper 200-240 on
+// cardboard 110-160, ink 20-90, all times the light), and the rule above then takes the ink's
+// far edge, a pixel or two inside, for the outline. Bench seeds 1-9: close centroid mean 0.064 ->
+// 0.056 mm. Without the falling edge, a weak rise stays noise or an occluder's edge: lowering the
+// bar for every profile added false positives there.
+constexpr double kInkedOutlinePeakFraction = 0.2;
+constexpr double kInkReachPx = 2.5;
 
 // A line n . p = d in ideal (undistorted) pixel coordinates with |n| = 1.
 struct Line {
@@ -126,6 +135,7 @@ EdgeFit fit_edge(const cv::Mat& gray, const CameraModel& cam, const cv::Point2d&
   const int search_steps = static_cast<int>(std::ceil(half_width_px / kProfileStepPx));
   const int half_steps = search_steps + static_cast<int>(std::ceil(kWindowPx / kProfileStepPx)) + 1;
   const int steps = 2 * half_steps + 1;
+  const int ink_reach_steps = static_cast<int>(std::lround(kInkReachPx / kProfileStepPx));
 
   // Each profile is a straight segment in ideal pixels. Only its two ends and its middle are
   // distorted; the samples between follow the parabola through those three raw points. Over a
@@ -193,15 +203,25 @@ EdgeFit fit_edge(const cv::Mat& gray, const CameraModel& cam, const cv::Point2d&
       }
     }
     const double thr = std::max(opt.min_gradient, kOutlinePeakFraction * gmax);
+    const double thr_inked = std::max(opt.min_gradient, kInkedOutlinePeakFraction * gmax);
+    const int step_in = inward > 0 ? 1 : -1;
+    auto ink_follows = [&](int k, double gk) {
+      for (int j = 1; j <= ink_reach_steps; ++j) {
+        const int kk = k + step_in * j;
+        if (kk < 0 || kk >= dsteps) return false;
+        if (polarity * g[kk] <= -gk) return true;
+      }
+      return false;
+    };
     int kbest = strongest && gmax > opt.min_gradient ? kmax : -1;
     // From the outside in: k ascending when the inside lies along +nrm.
     for (int i = 0; i <= k_hi - k_lo && !strongest; ++i) {
       const int k = inward > 0 ? k_lo + i : k_hi - i;
       const double gk = polarity * g[k];
-      if (gk < thr) continue;
+      if (gk < thr_inked) continue;
       const double prev = k > 0 ? polarity * g[k - 1] : -1e9;
       const double next = k + 1 < dsteps ? polarity * g[k + 1] : -1e9;
-      if (gk >= prev && gk >= next) {
+      if (gk >= prev && gk >= next && (gk >= thr || ink_follows(k, gk))) {
         kbest = k;
         break;
       }

@@ -184,6 +184,37 @@ TEST_CASE("edge refiner measures the stretch of a side an occluder hides") {
   }
 }
 
+// A dimly lit label with a printed frame line close inside its outline: paper 30 grey levels over
+// its box, the frame line 1 px wide and 2 px in, 140 grey levels darker. Across each side the
+// paper's rise is well under kOutlinePeakFraction of the rise from the line back onto paper; the
+// ink that follows the paper's rise makes it the outline. Without that rule the sides come out on
+// the line's inner edge, 3.5 px in, from the starts at 0 and -1 px. The fit stays some 0.4 px
+// outside the outline: the line's falling edge cuts the outline's gradient short on the inside.
+TEST_CASE("edge refiner keeps to a dim outline with a frame line just inside") {
+  const cv::Matx33d K(1000, 0, 160, 0, 1000, 130, 0, 0, 1);
+  const cv::Mat D = cv::Mat::zeros(1, 5, CV_64F);
+  const std::array<cv::Point2d, 4> truth = {cv::Point2d(99.5, 99.5), cv::Point2d(219.5, 99.5),
+                                            cv::Point2d(219.5, 169.5), cv::Point2d(99.5, 169.5)};
+  const cv::Mat img = draw_rects({320, 260},
+                                 {{70, 80, 250, 190, 150},    // the box top
+                                  {100, 100, 220, 170, 180},  // the label
+                                  {102, 102, 218, 168, 40},   // its frame line
+                                  {103, 103, 217, 167, 180}},
+                                 13);
+  const cv::Point2d centre(159.5, 134.5);
+  for (const double grow : {-1.0, 0.0, 1.0}) {
+    std::array<cv::Point2d, 4> start = truth;
+    for (auto& p : start) p += (p - centre) * (grow / 60.0);  // each side about `grow` px out
+    const auto r = labelpose::refine_quad_edges(img, start, K, D, labelpose::EdgeRefinerOptions{});
+    INFO("start grown by " << grow << " px: " << r.message);
+    REQUIRE(r.ok);
+    std::printf("dim outline, frame line inside, start %+.0f px: max corner error %.3f px\n", grow,
+                max_corner_error(r.corners_px, truth));
+    CHECK(max_corner_error(r.corners_px, truth) < 1.0);
+    for (int k = 0; k < 4; ++k) CHECK(r.edge_support[k] >= 0.85);
+  }
+}
+
 TEST_CASE("edge refiner options validate names the key") {
   labelpose::EdgeRefinerOptions opt;
   CHECK(opt.validate().ok());
