@@ -325,7 +325,13 @@ EdgeFit fit_edge(const cv::Mat& gray, const CameraModel& cam, const cv::Point2d&
   }
   // Blur from the step height over the peak slope of the mean profile: for a Gaussian-blurred
   // step, sigma = step / (sqrt(2 pi) * peak). Unlike the second moment, this does not depend on
-  // the profile tails that the window truncates.
+  // the profile tails that the window truncates. The step is twice the outer half of the profile's
+  // integral, from the window's outer end to the peak: print inside the outline (a frame line, text
+  // along the margin) falls and rises again within the window's inner half, and in the whole
+  // integral made the step, and the blur, too small: a frame line 2-4 px inside took a 0.66 px
+  // blur down to 0-0.52 px (0.69-0.72 px from the outer half). The photometric refiner matches
+  // the two cameras' blur from these; bench seeds 1-9: paper normal mean 1.23-1.64 -> 1.14-1.46
+  // degrees.
   bool complete = true;
   for (int j = -half_bins; j <= half_bins; ++j) {
     if (count[j + half_bins] == 0) complete = false;
@@ -333,15 +339,22 @@ EdgeFit fit_edge(const cv::Mat& gray, const CameraModel& cam, const cv::Point2d&
   if (complete) {
     std::vector<double> g(mean.size());
     for (size_t j = 0; j < mean.size(); ++j) g[j] = mean[j] / count[j];
-    double step = 0;
     size_t jmax = 1;
-    for (size_t j = 0; j < g.size(); ++j) {
-      step += g[j] * kProfileStepPx;
-      if (j > 0 && j + 1 < g.size() && g[j] > g[jmax]) jmax = j;
-    }
+    for (size_t j = 1; j + 1 < g.size(); ++j)
+      if (g[j] > g[jmax]) jmax = j;
     const double gm = g[jmax - 1], g0 = g[jmax], gp = g[jmax + 1];
     const double denom = gm - 2 * g0 + gp;
     const double peak = denom < 0 ? g0 - 0.125 * (gm - gp) * (gm - gp) / denom : g0;
+    // The parabola's vertex, in bins from jmax toward +nrm; the inside lies along +nrm when
+    // inward > 0.
+    const double vertex = denom < 0 ? (gm - gp) / (2 * denom) : 0.0;
+    double outer_half = 0.5 * g0 + inward * vertex * g0;
+    if (inward > 0) {
+      for (size_t j = 0; j < jmax; ++j) outer_half += g[j];
+    } else {
+      for (size_t j = jmax + 1; j < g.size(); ++j) outer_half += g[j];
+    }
+    const double step = 2 * outer_half * kProfileStepPx;
     if (step > 0 && peak > 0) fit.blur_px = step / (std::sqrt(2 * CV_PI) * peak);
   }
   return fit;

@@ -215,6 +215,40 @@ TEST_CASE("edge refiner keeps to a dim outline with a frame line just inside") {
   }
 }
 
+// The outline's blur, measured where print lies within the blur window: a frame line 2-4 px
+// inside falls and rises again there. The whole window's integral gave 0-0.52 px for these
+// against 0.66 px without the line; the outer half of the profile does not reach the line.
+TEST_CASE("edge refiner measures the outline's blur past a frame line inside it") {
+  const cv::Matx33d K(1000, 0, 160, 0, 1000, 130, 0, 0, 1);
+  const cv::Mat D = cv::Mat::zeros(1, 5, CV_64F);
+  const std::array<cv::Point2d, 4> truth = {cv::Point2d(99.5, 99.5), cv::Point2d(219.5, 99.5),
+                                            cv::Point2d(219.5, 169.5), cv::Point2d(99.5, 169.5)};
+  auto blur = [&](double inset, double width) {
+    std::vector<Rect> rects = {{70, 80, 250, 190, 130}, {100, 100, 220, 170, 220}};
+    if (width > 0) {
+      rects.push_back({100 + inset, 100 + inset, 220 - inset, 170 - inset, 40});
+      rects.push_back({100 + inset + width, 100 + inset + width, 220 - inset - width,
+                       170 - inset - width, 220});
+    }
+    const cv::Mat img = draw_rects({320, 260}, rects, 17);
+    const auto r = labelpose::refine_quad_edges(img, truth, K, D, labelpose::EdgeRefinerOptions{});
+    INFO("frame line " << width << " px wide, " << inset << " px in: " << r.message);
+    REQUIRE(r.ok);
+    return r.edge_blur_px;
+  };
+  const double plain = blur(0, 0);
+  // Gaussian 0.7 px and the pixel's footprint (1/sqrt(12) px): about 0.76 px, less the
+  // interpolation the profiles are sampled with.
+  CHECK(plain > 0.5);
+  CHECK(plain < 0.9);
+  for (const double inset : {2.0, 2.5, 3.0, 4.0}) {
+    const double framed = blur(inset, 1.0);
+    std::printf("outline blur %.3f px, with a frame line %.1f px inside %.3f px\n", plain, inset,
+                framed);
+    CHECK(framed == Approx(plain).epsilon(0.1));
+  }
+}
+
 TEST_CASE("edge refiner options validate names the key") {
   labelpose::EdgeRefinerOptions opt;
   CHECK(opt.validate().ok());
