@@ -61,6 +61,28 @@ cv::Mat draw_rects(cv::Size size, const std::vector<Rect>& rects, std::uint64_t 
   return img;
 }
 
+// The label the drawings below hold (the rectangle 100..220 x 100..170 of the drawing grid: its
+// edges on pixel boundaries, so its corners at pixel-centre coordinates + 0.5), refined through a
+// camera without distortion.
+const std::array<cv::Point2d, 4> kDrawnLabel = {cv::Point2d(99.5, 99.5), cv::Point2d(219.5, 99.5),
+                                                cv::Point2d(219.5, 169.5),
+                                                cv::Point2d(99.5, 169.5)};
+
+labelpose::QuadRefinement refine_drawn(const cv::Mat& img,
+                                       const std::array<cv::Point2d, 4>& start) {
+  const cv::Matx33d K(1000, 0, 160, 0, 1000, 130, 0, 0, 1);
+  return labelpose::refine_quad_edges(img, start, K, cv::Mat::zeros(1, 5, CV_64F),
+                                      labelpose::EdgeRefinerOptions{});
+}
+
+// The drawn label's outline refined whole (every side at kWeakSideSupport or more) and within
+// max_error_px of the drawing at every corner.
+void check_whole_outline(const labelpose::QuadRefinement& r, double max_error_px) {
+  REQUIRE(r.ok);
+  CHECK(max_corner_error(r.corners_px, kDrawnLabel) < max_error_px);
+  for (int k = 0; k < 4; ++k) CHECK(r.edge_support[k] >= labelpose::kWeakSideSupport);
+}
+
 }  // namespace
 
 // The cardboard and paper texture next to the outline (not the noise) sets the error floor: on
@@ -132,21 +154,14 @@ TEST_CASE("edge refiner keeps to the label's edge when its box edge is in the ba
                                   {100, 100, 220, 170, 215},  // the label
                                   {110, 150, 210, 165, 40}},  // a printed bar
                                  7);
-  // Edges lie on pixel boundaries: pixel centres are at integer + 0.5 of the drawing grid.
-  const std::array<cv::Point2d, 4> truth = {cv::Point2d(99.5, 99.5), cv::Point2d(219.5, 99.5),
-                                            cv::Point2d(219.5, 169.5), cv::Point2d(99.5, 169.5)};
-  const cv::Matx33d K(1000, 0, 160, 0, 1000, 130, 0, 0, 1);
-  const cv::Mat D = cv::Mat::zeros(1, 5, CV_64F);
   // Start corners 4-5 px off at the box edge's end: without the refit on each profile's strongest
   // edge, these three starts end with the top side tilted onto the box edge (a weak side).
   for (const cv::Point2d off : {cv::Point2d(0, -5), cv::Point2d(-3, -5), cv::Point2d(-4, -4)}) {
-    std::array<cv::Point2d, 4> start = truth;
+    std::array<cv::Point2d, 4> start = kDrawnLabel;
     start[0] += off;
-    const auto r = labelpose::refine_quad_edges(img, start, K, D, labelpose::EdgeRefinerOptions{});
+    const auto r = refine_drawn(img, start);
     INFO("start corner 0 moved by " << off << ": " << r.message);
-    REQUIRE(r.ok);
-    CHECK(max_corner_error(r.corners_px, truth) < 0.2);
-    for (int k = 0; k < 4; ++k) CHECK(r.edge_support[k] >= 0.85);
+    check_whole_outline(r, 0.2);
   }
 }
 
@@ -154,10 +169,6 @@ TEST_CASE("edge refiner keeps to the label's edge when its box edge is in the ba
 // find no edge at all, and edge_gap says how long that stretch is. Print next to a side moves
 // single profiles at most.
 TEST_CASE("edge refiner measures the stretch of a side an occluder hides") {
-  const cv::Matx33d K(1000, 0, 160, 0, 1000, 130, 0, 0, 1);
-  const cv::Mat D = cv::Mat::zeros(1, 5, CV_64F);
-  const std::array<cv::Point2d, 4> truth = {cv::Point2d(99.5, 99.5), cv::Point2d(219.5, 99.5),
-                                            cv::Point2d(219.5, 169.5), cv::Point2d(99.5, 169.5)};
   for (const bool occluded : {false, true}) {
     std::vector<Rect> rects = {{70, 80, 250, 200, 105},    // the box top
                                {100, 100, 220, 170, 215},  // the label
@@ -166,7 +177,7 @@ TEST_CASE("edge refiner measures the stretch of a side an occluder hides") {
     // (0.28 of it) and the first 15 px of the right side hidden.
     if (occluded) rects.push_back({190, 60, 280, 115, 120});
     const cv::Mat img = draw_rects({320, 260}, rects, 11);
-    const auto r = labelpose::refine_quad_edges(img, truth, K, D, labelpose::EdgeRefinerOptions{});
+    const auto r = refine_drawn(img, kDrawnLabel);
     INFO((occluded ? "occluded: " : "whole: ") << r.message);
     REQUIRE(r.ok);
     std::printf("edge gap %s: %.3f %.3f %.3f %.3f\n", occluded ? "occluded" : "whole",
@@ -191,10 +202,6 @@ TEST_CASE("edge refiner measures the stretch of a side an occluder hides") {
 // the line's inner edge, 3.5 px in, from the starts at 0 and -1 px. The fit stays some 0.4 px
 // outside the outline: the line's falling edge cuts the outline's gradient short on the inside.
 TEST_CASE("edge refiner keeps to a dim outline with a frame line just inside") {
-  const cv::Matx33d K(1000, 0, 160, 0, 1000, 130, 0, 0, 1);
-  const cv::Mat D = cv::Mat::zeros(1, 5, CV_64F);
-  const std::array<cv::Point2d, 4> truth = {cv::Point2d(99.5, 99.5), cv::Point2d(219.5, 99.5),
-                                            cv::Point2d(219.5, 169.5), cv::Point2d(99.5, 169.5)};
   const cv::Mat img = draw_rects({320, 260},
                                  {{70, 80, 250, 190, 150},    // the box top
                                   {100, 100, 220, 170, 180},  // the label
@@ -203,26 +210,20 @@ TEST_CASE("edge refiner keeps to a dim outline with a frame line just inside") {
                                  13);
   const cv::Point2d centre(159.5, 134.5);
   for (const double grow : {-1.0, 0.0, 1.0}) {
-    std::array<cv::Point2d, 4> start = truth;
+    std::array<cv::Point2d, 4> start = kDrawnLabel;
     for (auto& p : start) p += (p - centre) * (grow / 60.0);  // each side about `grow` px out
-    const auto r = labelpose::refine_quad_edges(img, start, K, D, labelpose::EdgeRefinerOptions{});
+    const auto r = refine_drawn(img, start);
     INFO("start grown by " << grow << " px: " << r.message);
-    REQUIRE(r.ok);
     std::printf("dim outline, frame line inside, start %+.0f px: max corner error %.3f px\n", grow,
-                max_corner_error(r.corners_px, truth));
-    CHECK(max_corner_error(r.corners_px, truth) < 1.0);
-    for (int k = 0; k < 4; ++k) CHECK(r.edge_support[k] >= 0.85);
+                max_corner_error(r.corners_px, kDrawnLabel));
+    check_whole_outline(r, 1.0);
   }
 }
 
 // The outline's blur, measured where print lies within the blur window: a frame line 2-4 px
-// inside falls and rises again there. The whole window's integral gave 0-0.52 px for these
-// against 0.66 px without the line; the outer half of the profile does not reach the line.
+// inside falls and rises again there. The whole window's integral gave 0.06-0.52 px for these
+// against 0.69 px without the line; the outer half of the profile does not reach the line.
 TEST_CASE("edge refiner measures the outline's blur past a frame line inside it") {
-  const cv::Matx33d K(1000, 0, 160, 0, 1000, 130, 0, 0, 1);
-  const cv::Mat D = cv::Mat::zeros(1, 5, CV_64F);
-  const std::array<cv::Point2d, 4> truth = {cv::Point2d(99.5, 99.5), cv::Point2d(219.5, 99.5),
-                                            cv::Point2d(219.5, 169.5), cv::Point2d(99.5, 169.5)};
   auto blur = [&](double inset, double width) {
     std::vector<Rect> rects = {{70, 80, 250, 190, 130}, {100, 100, 220, 170, 220}};
     if (width > 0) {
@@ -231,7 +232,7 @@ TEST_CASE("edge refiner measures the outline's blur past a frame line inside it"
                        170 - inset - width, 220});
     }
     const cv::Mat img = draw_rects({320, 260}, rects, 17);
-    const auto r = labelpose::refine_quad_edges(img, truth, K, D, labelpose::EdgeRefinerOptions{});
+    const auto r = refine_drawn(img, kDrawnLabel);
     INFO("frame line " << width << " px wide, " << inset << " px in: " << r.message);
     REQUIRE(r.ok);
     return r.edge_blur_px;
