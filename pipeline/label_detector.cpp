@@ -169,6 +169,9 @@ struct Host {
   cv::Rect box;    // bounding box, inside the image
   cv::Mat mask;    // box-sized, 255 inside
   double area_px;  // the outline's area
+  // The outline's shorter side: a quad's (the mean of two opposite sides), or that of the
+  // smallest rectangle around a region's outline.
+  double short_side_px = 0;
 };
 
 // Rounds `corners`, fills the quad into `mask` (sized to the quad's bounding box within an image
@@ -189,6 +192,9 @@ Host quad_host(const std::array<cv::Point2d, 4>& corners, double area_px, cv::Si
   Host h;
   h.box = fill_quad(corners, size, h.mask);
   h.area_px = area_px;
+  h.short_side_px =
+      std::min(0.5 * (cv::norm(corners[1] - corners[0]) + cv::norm(corners[3] - corners[2])),
+               0.5 * (cv::norm(corners[2] - corners[1]) + cv::norm(corners[0] - corners[3])));
   return h;
 }
 
@@ -201,6 +207,8 @@ Host region_host(const std::vector<cv::Point>& outline, double s, cv::Size size)
     pts.emplace_back(cvRound((p.x + 0.5) / s - 0.5), cvRound((p.y + 0.5) / s - 0.5));
   }
   h.area_px = cv::contourArea(pts);
+  const cv::Size2f around = cv::minAreaRect(pts).size;
+  h.short_side_px = std::min(around.width, around.height);
   h.box = cv::boundingRect(pts) & cv::Rect(0, 0, size.width, size.height);
   h.mask = cv::Mat::zeros(h.box.size(), CV_8UC1);
   for (auto& p : pts) p -= h.box.tl();
@@ -275,10 +283,16 @@ bool point_in_quad(const std::array<cv::Point2d, 4>& c, const cv::Point2d& p) {
 
 // The pixels of `host` that find_inner_label_at() weighs: `mask`, the outline moved 2 px in
 // (clear of its blur), and `core`, that without the band just inside the outline whose grey is
-// the box's own level.
+// the box's own level. The band is 0.08 of the bounding box's shorter side, but at most 0.16 of
+// the outline's own: a box turned in the image and seen at a slant has a bounding box several
+// times wider than itself (bench seed 3010 at the close geometry, label 9: 189 x 199 px around a
+// box 220 x 64 px), and 0.08 of it, 15 px, was half the box's width and held the label's paper.
+// Hosts whose bounding box is under twice their shorter side keep the band they had.
 void host_pixels(const Host& host, cv::Mat& mask, cv::Mat& core) {
   cv::erode(host.mask, mask, cv::Mat(), cv::Point(-1, -1), 2);
-  const int band = std::max(3, static_cast<int>(0.08 * std::min(host.box.width, host.box.height)));
+  const int band =
+      std::max(3, static_cast<int>(std::min(0.08 * std::min(host.box.width, host.box.height),
+                                            0.16 * host.short_side_px)));
   cv::erode(mask, core, cv::Mat(), cv::Point(-1, -1), band);
 }
 

@@ -224,6 +224,29 @@ TEST_CASE("detector finds a cut-corner label with a long chamfer inside its box"
   CHECK(found->cut_corner);
 }
 
+// Scene seed 3010 (close geometry), label 9: 119 x 67 mm with a cut corner, on a box that the
+// image shows at a slant and turned by 45 degrees (220 x 64 px, its bounding box 189 x 199 px).
+// The band just inside the box's outline, read as the box's own level, was 0.08 of the bounding
+// box wide (15 px a side, half the box's width) and held much of the label's paper: the paper
+// stood 15 grey levels over it, under the 25 (min_contrast) at which a chamfer may be as long as
+// the side it cuts, so the paper pentagon was refused and the box went on as the label, 9.9 mm
+// off. With the band at most 0.16 of the box's own shorter side (10 px) the paper stands 33 (left)
+// and 27 (right) grey levels over it.
+TEST_CASE("detector finds a cut-corner label inside a box turned in the image", "[pipeline]") {
+  const auto [scene, left, right] = detect_bench_scene(testing::RigGeometry::close(), 3010);
+  const auto& truth = visible_label(scene, 9);
+  REQUIRE(truth.pose.cut_corner);
+  for (const auto* found : {best_quad(left, truth.pose.corners_left_px),
+                            best_quad(right, truth.pose.corners_right_px)}) {
+    REQUIRE(found != nullptr);
+    CHECK(found->cut_corner);
+  }
+  // The box's corners are 43 px from the label's. 4.8 px in the right image: a threshold's
+  // outline; the edge refiner takes it from there.
+  CHECK(quad_gap(left, truth.pose.corners_left_px) < 4.0);
+  CHECK(quad_gap(right, truth.pose.corners_right_px) < 6.0);
+}
+
 // Dim labels on bright, unevenly lit box tops: a threshold between the box's level and the
 // paper's cuts through the box top where it is brighter and through the paper where it is darker,
 // so no paper outline came out at any level, and the label was missed or reported as its box.
