@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <numeric>
 #include <opencv2/imgproc.hpp>
+#include <utility>
 
 namespace labelpose {
 
@@ -39,6 +40,14 @@ constexpr double kMinHostAreaFactor = 2.0;
 constexpr int kCloseRadius = 2;
 
 double side(const cv::Point2d& a, const cv::Point2d& b) { return std::hypot(a.x - b.x, a.y - b.y); }
+
+// The means of a quad's two pairs of opposite sides: sides 0 and 2, then sides 1 and 3 (side k
+// runs from corner k to k + 1).
+std::pair<double, double> mean_opposite_sides(const std::array<cv::Point2d, 4>& c) {
+  std::array<double, 4> len{};
+  for (int i = 0; i < 4; ++i) len[i] = side(c[i], c[(i + 1) % 4]);
+  return {0.5 * (len[0] + len[2]), 0.5 * (len[1] + len[3])};
+}
 
 // Clockwise on screen (y down) means positive shoelace area; start at the corner nearest the
 // top-left so the order is deterministic.
@@ -192,9 +201,8 @@ Host quad_host(const std::array<cv::Point2d, 4>& corners, double area_px, cv::Si
   Host h;
   h.box = fill_quad(corners, size, h.mask);
   h.area_px = area_px;
-  h.short_side_px =
-      std::min(0.5 * (cv::norm(corners[1] - corners[0]) + cv::norm(corners[3] - corners[2])),
-               0.5 * (cv::norm(corners[2] - corners[1]) + cv::norm(corners[0] - corners[3])));
+  const auto [a, c] = mean_opposite_sides(corners);
+  h.short_side_px = std::min(a, c);
   return h;
 }
 
@@ -595,9 +603,7 @@ LabelDetections LabelDetector::detect(const cv::Mat& gray) {
       continue;
     }
     normalise_order(q);
-    std::array<double, 4> len{};
-    for (int i = 0; i < 4; ++i) len[i] = side(q.corners_px[i], q.corners_px[(i + 1) % 4]);
-    const double a = 0.5 * (len[0] + len[2]), c = 0.5 * (len[1] + len[3]);
+    const auto [a, c] = mean_opposite_sides(q.corners_px);
     if (std::min(a, c) < min_side || std::max(a, c) / std::min(a, c) > options_.max_aspect_ratio) {
       ++out.rejected_shape;
       continue;
