@@ -224,7 +224,7 @@ TEST_CASE("edge refiner keeps to a dim outline with a frame line just inside") {
 // inside falls and rises again there. The whole window's integral gave 0.06-0.52 px for these
 // against 0.69 px without the line; the outer half of the profile does not reach the line.
 TEST_CASE("edge refiner measures the outline's blur past a frame line inside it") {
-  auto blur = [&](double inset, double width) {
+  auto blur = [](double inset, double width) {
     std::vector<Rect> rects = {{70, 80, 250, 190, 130}, {100, 100, 220, 170, 220}};
     if (width > 0) {
       rects.push_back({100 + inset, 100 + inset, 220 - inset, 170 - inset, 40});
