@@ -650,6 +650,7 @@ LabelDetections LabelDetector::detect(const cv::Mat& gray) {
             [&](size_t x, size_t y) { return cands[x].area_px > cands[y].area_px; });
   std::vector<LabelQuad> full(cands.size());
   std::vector<char> resolved(cands.size(), 0);  // full[i] already holds the final quad
+  std::vector<char> on_box(cands.size(), 0);    // inside a larger, darker quad (its box)
   for (size_t oi = 0; oi < order.size(); ++oi) {
     const size_t i = order[oi];
     if (!keep[i]) continue;
@@ -670,6 +671,7 @@ LabelDetections LabelDetector::detect(const cv::Mat& gray) {
     if (brighter.empty()) continue;
     // i is a box carrying a label.
     keep[i] = 0;
+    for (size_t j : brighter) on_box[j] = 1;
     const LabelQuad box = to_full(cands[i]);
     LabelQuad paper;
     if (!find_inner_label(gray, quad_host(box.corners_px, box.area_px, gray.size()), options_,
@@ -703,9 +705,13 @@ LabelDetections LabelDetector::detect(const cv::Mat& gray) {
                          close_full, inner, &paper_over_band)) {
       q = inner;
       ++out.merged;
-    } else if (q.cut_corner && paper_over_band >= options_.min_contrast) {
-      // A "cut corner" with cardboard along the outline and paper inside is a box with another
-      // box over one of its corners (and its label not made out), not a label.
+    } else if ((q.cut_corner || !on_box[i]) && paper_over_band >= options_.min_contrast) {
+      // Cardboard along the outline, paper inside, and no label made out there: a box whose label
+      // is too small, dim or densely printed to separate (with a "cut corner", a box with another
+      // box over one of its corners), not a label. Until 24 Dec 2026 only a cut-corner one was
+      // dropped; the others went on and were reported for their labels 7-16 mm off (bench seeds
+      // 3006, 7003). A quad on a darker box is taken for the label itself: a frame line close
+      // to a small label's outline darkens its band as cardboard would (seed 7012, label 0).
       ++out.rejected_contrast;
       continue;
     }

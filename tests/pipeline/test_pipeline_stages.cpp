@@ -247,6 +247,40 @@ TEST_CASE("detector finds a cut-corner label inside a box turned in the image", 
   CHECK(quad_gap(right, truth.pose.corners_right_px) < 6.0);
 }
 
+// Quads of `d` around the point `at` (a label's centre) at least `factor` times `area_px` (the
+// label's area): boxes around the label.
+int quads_around(const LabelDetections& d, const cv::Point2d& at, double area_px, double factor) {
+  int n = 0;
+  for (const auto& q : d.quads) {
+    const std::vector<cv::Point2f> poly(q.corners_px.begin(), q.corners_px.end());
+    if (cv::pointPolygonTest(poly, cv::Point2f(at), false) > 0 && q.area_px >= factor * area_px)
+      ++n;
+  }
+  return n;
+}
+
+// Scene seed 7003 (paper geometry), label 7: 107 x 58 mm, 51 x 31 px, tilted 55 degrees. In the
+// right image no label was made out on its box, whose outline has cardboard all along it and paper
+// inside: the box (162 x 103 mm) went on as the label, and the pipeline reported it 10.3 mm off.
+// Such a quad is a box, not a label, with a cut corner or without. A quad on a box darker than it
+// is the label itself even when its band is dark: scene seed 7012, label 0 (43 x 24 px), printed
+// with a frame line close to its outline, was lost when every such quad was dropped.
+TEST_CASE("detector reports no box for a label it cannot make out", "[pipeline]") {
+  {
+    const auto [scene, left, right] = detect_bench_scene(testing::RigGeometry::paper(), 7003);
+    const auto& truth = visible_label(scene, 7);
+    cv::Point2d centre(0, 0);
+    for (const auto& p : truth.pose.corners_right_px) centre += 0.25 * p;
+    const double area = std::abs(polygon_area(truth.pose.corners_right_px));
+    CHECK(quads_around(right, centre, area, 1.6) == 0);
+  }
+  {
+    const auto [scene, left, right] = detect_bench_scene(testing::RigGeometry::paper(), 7012);
+    const auto& framed = visible_label(scene, 0);
+    CHECK(quad_gap(left, framed.pose.corners_left_px) < 4.0);
+  }
+}
+
 // Dim labels on bright, unevenly lit box tops: a threshold between the box's level and the
 // paper's cuts through the box top where it is brighter and through the paper where it is darker,
 // so no paper outline came out at any level, and the label was missed or reported as its box.
