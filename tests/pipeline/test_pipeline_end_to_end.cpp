@@ -307,3 +307,23 @@ TEST_CASE("pipeline: a label hardly brighter than its box is not reported as its
     }
   }
 }
+
+// Bench scene 10 of seed 8 (paper geometry), label 8: 80 x 61 mm, a printed frame and dense text,
+// on its box. Its left outline was right (0.8 px), its right one on another edge 10 px off; the
+// photometric refinement aligned the two images on no plane, started from the features' or from
+// the corners', and the label went out on the plane it had: 65.7 mm off, 115 x 60 mm. Whatever is
+// reported inside its left outline now is the label, where it is.
+TEST_CASE("pipeline: a pair the two images align on no plane is not reported",
+          "[pipeline][end_to_end]") {
+  TruthLabel truth;
+  const PipelineResult r = run_bench_scene(RigGeometry::paper(), 8010, 8, true, truth);
+  std::vector<cv::Point2f> outline;
+  for (const auto& p : truth.pose.corners_left_px) outline.emplace_back(p);
+  for (const auto& l : r.labels) {
+    cv::Point2d c(0, 0);
+    for (const auto& p : l.corners_left_px) c += 0.25 * p;
+    if (cv::pointPolygonTest(outline, cv::Point2f(c), false) < 0) continue;
+    INFO("reported " << l.long_side_mm << " x " << l.short_side_mm << " mm at " << l.centroid_mm);
+    CHECK(cv::norm(l.centroid_mm - truth.pose.centroid_mm) < 0.3 * truth.pose.short_side_mm);
+  }
+}
