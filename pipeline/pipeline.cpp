@@ -885,20 +885,12 @@ bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const Ref
         refined = p;
         return true;
       };
+      // Far away, the depth noise of a few dozen features can tilt their plane so far that the
+      // alignment started from it runs off (depth or normal change over its limits) or ends away
+      // from the corners. The four consistent stereo corners are a plane of their own.
       Plane refined;
-      bool aligned = false;
-      if (refine_from(plane, refined)) {
-        plane = refined;
-        aligned = true;
-      } else if (Xc.size() == 4) {
-        // Far away, the depth noise of a few dozen features can tilt their plane so far that the
-        // alignment started from it runs off (depth or normal change over its limits) or ends
-        // away from the corners. The four consistent stereo corners are a plane of their own.
-        if (corner_fit.ok && refine_from(corner_fit.plane, refined)) {
-          plane = refined;
-          aligned = true;
-        }
-      }
+      const bool aligned = refine_from(plane, refined) || (Xc.size() == 4 && corner_fit.ok &&
+                                                           refine_from(corner_fit.plane, refined));
       refine_ms += ms_since(t);
       // Thousands of pixels decide a plane here, against a dozen features and four corners: where
       // the two images align on no plane near either, the pair is not one label seen twice (an
@@ -906,6 +898,7 @@ bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const Ref
       // went out on the plane it had: bench seed 8010, label 8, its right outline 10 px off on
       // another edge, 65.7 mm off.
       if (!aligned) return reject("the two images align on no plane near its features or corners");
+      plane = refined;
     }
     if (!agrees_with_corners(plane))
       return reject("the plane puts its stereo corners elsewhere along their rays");

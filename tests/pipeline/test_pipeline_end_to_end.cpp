@@ -92,20 +92,32 @@ void check_bench_label(std::uint64_t scene_seed, size_t label) {
   CHECK(found->short_side_mm == Approx(truth.pose.short_side_mm).margin(5.0));
 }
 
+// The truth label's outline in the left image, for cv::pointPolygonTest.
+std::vector<cv::Point2f> left_outline(const TruthLabel& truth) {
+  std::vector<cv::Point2f> outline;
+  for (const auto& p : truth.pose.corners_left_px) outline.emplace_back(p);
+  return outline;
+}
+
+// A reported label's centroid in the left image: the mean of its corners (raw pixels).
+cv::Point2f left_centroid(const LabelPose& reported) {
+  cv::Point2d c(0, 0);
+  for (const auto& p : reported.corners_left_px) c += 0.25 * p;
+  return cv::Point2f(c);
+}
+
 // A bench label that something hides in part must not be reported, nor any piece of it: no
 // reported label may have its left-image centroid inside the label's left outline.
 void check_bench_label_not_reported(const RigGeometry& rig, std::uint64_t scene_seed,
                                     size_t label) {
   TruthLabel truth;
   const PipelineResult r = run_bench_scene(rig, scene_seed, label, false, truth);
-  std::vector<cv::Point2f> outline;
-  for (const auto& p : truth.pose.corners_left_px) outline.emplace_back(p);
+  const std::vector<cv::Point2f> outline = left_outline(truth);
   for (const auto& l : r.labels) {
-    cv::Point2d c(0, 0);
-    for (const auto& p : l.corners_left_px) c += 0.25 * p;
+    const cv::Point2f c = left_centroid(l);
     INFO("reported label at " << c << " px, " << l.long_side_mm << " x " << l.short_side_mm
                               << " mm");
-    CHECK(cv::pointPolygonTest(outline, cv::Point2f(c), false) < 0);
+    CHECK(cv::pointPolygonTest(outline, c, false) < 0);
   }
 }
 
@@ -317,12 +329,9 @@ TEST_CASE("pipeline: a pair the two images align on no plane is not reported",
           "[pipeline][end_to_end]") {
   TruthLabel truth;
   const PipelineResult r = run_bench_scene(RigGeometry::paper(), 8010, 8, true, truth);
-  std::vector<cv::Point2f> outline;
-  for (const auto& p : truth.pose.corners_left_px) outline.emplace_back(p);
+  const std::vector<cv::Point2f> outline = left_outline(truth);
   for (const auto& l : r.labels) {
-    cv::Point2d c(0, 0);
-    for (const auto& p : l.corners_left_px) c += 0.25 * p;
-    if (cv::pointPolygonTest(outline, cv::Point2f(c), false) < 0) continue;
+    if (cv::pointPolygonTest(outline, left_centroid(l), false) < 0) continue;
     INFO("reported " << l.long_side_mm << " x " << l.short_side_mm << " mm at " << l.centroid_mm);
     CHECK(cv::norm(l.centroid_mm - truth.pose.centroid_mm) < 0.3 * truth.pose.short_side_mm);
   }
