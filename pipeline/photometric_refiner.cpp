@@ -58,21 +58,27 @@ Status PhotometricRefinerOptions::validate() const {
   if (!(max_rms_fraction > 0))
     return Status::Fail("photometric_refiner.max_rms_fraction must be > 0");
   if (min_pixels < 10) return Status::Fail("photometric_refiner.min_pixels must be >= 10");
+  if (quarter_grid_min_pixels < 0)
+    return Status::Fail("photometric_refiner.quarter_grid_min_pixels must be >= 0");
   return Status::Ok();
 }
 
 namespace {
 
 constexpr int kParams = 7;  // 3 plane (scaled inverse depth) + gain, gain x/y gradient, offset
-// The finest level is sampled on a quincunx grid, every other pixel in a checkerboard, when both
-// patches there are smoothed by at least kQuincunxMinSigmaPx (pre-smoothing and blur matching).
-// Those samples hold the patch's spectrum up to 0.5 cycles/px along the rows and columns, as every
+// The levels are sampled on a quincunx grid, every other pixel in a checkerboard, when both
+// patches are smoothed by at least kQuincunxMinSigmaPx (pre-smoothing and blur matching). Those
+// samples hold the patch's spectrum up to 0.5 cycles/px along the rows and columns, as every
 // pixel does, and lose only the diagonal corners beyond |fx| + |fy| = 0.5, where a Gaussian of
 // sigma 1 px leaves under 9 % of the amplitude (30 % at 0.7 px, before the lens's own blur). The
 // noise of neighbouring pixels is correlated by the same smoothing. On bench seeds 1-9, both
-// geometries, every count stayed, centroid means within 0.001 mm and normal means within 0.01 deg,
-// at half the finest level's work; every second row and column instead cost up to 0.009 mm and
-// 0.02 deg (docs/performance.md, stop 22).
+// geometries, the finest level's grid kept every count, centroid means within 0.001 mm and normal
+// means within 0.01 deg, at half that level's work (docs/performance.md, stop 22). The coarser
+// levels, smoothed further by the pyramid, only bring the finest one into its basin.
+// Every second row and column at the finest level cost up to 0.009 mm and 0.02 deg on the paper
+// geometry's labels (stop 22), but on regions over quarter_grid_min_pixels (most labels at the
+// close geometry, 0.7-1.0 m) only 0.001 mm and 0.002 deg: there the pixel noise's share of the
+// error is small (stop 26).
 constexpr double kQuincunxMinSigmaPx = 0.7;
 using Vec7 = Eigen::Matrix<double, kParams, 1>;
 using Mat7 = Eigen::Matrix<double, kParams, kParams>;
@@ -421,9 +427,11 @@ PlaneRefinement refine_plane_photometric(const cv::Mat& left_gray, const cv::Mat
   double left_spread = 0;
 
   const bool quincunx = std::min(sigma_left, sigma_right) >= kQuincunxMinSigmaPx;
+  const bool quarter_finest = quincunx && cv::countNonZero(mask) > options.quarter_grid_min_pixels;
   for (int l = options.levels - 1; l >= 0; --l) {
     const Level& ll = left_pyr[l];
-    const bool every_other = l == 0 && quincunx;
+    const bool quarter = l == 0 && quarter_finest;
+    const bool every_other = quincunx && !quarter;
     std::vector<cv::Point2d> px;
     std::vector<double> values;
     for (int y = 0; y < ll.img.rows; ++y) {
@@ -434,7 +442,7 @@ PlaneRefinement refine_plane_photometric(const cv::Mat& left_gray, const cv::Mat
       for (int x = 0; x < ll.img.cols; ++x) {
         const int mx = static_cast<int>(x * ll.scale);
         if (mx >= mask.cols) break;
-        if (!mrow[mx] || (every_other && ((x + y) & 1))) continue;
+        if (!mrow[mx] || (every_other && ((x + y) & 1)) || (quarter && ((x | y) & 1))) continue;
         px.emplace_back(ll.origin.x + x * ll.scale, ll.origin.y + y * ll.scale);
         values.push_back(irow[x]);
       }
@@ -521,7 +529,8 @@ PlaneRefinement refine_plane_photometric(const cv::Mat& left_gray, const cv::Mat
     if (l == 0) {
       final_H = acc.H;
       final_sigma2 = acc.weighted_ss / std::max(1.0, acc.weight_sum - kParams);
-      out.pixels = quincunx ? 2 * acc.n : acc.n;  // each quincunx sample stands for two pixels
+      out.samples = acc.n;
+      out.pixels = (quarter ? 4 : every_other ? 2 : 1) * acc.n;  // pixels a sample stands for
       out.rms_grey = std::sqrt(acc.weighted_ss / std::max(1e-9, acc.weight_sum));
     }
   }

@@ -39,9 +39,13 @@ struct PhotometricRefinerOptions {
   /// label sits close to it) are left out.
   double ring_px = 6;
   /// Gaussian pre-smoothing of both images at the finest level (px); fights interpolation bias.
-  /// From 0.7 px on, the finest level is sampled on a quincunx grid (every other pixel): after
-  /// that smoothing the pixels between add little (docs/refinement.md).
+  /// From 0.7 px on, every level is sampled on a quincunx grid (every other pixel): after that
+  /// smoothing the pixels between add little (docs/refinement.md).
   double presmooth_sigma = 1.0;
+  /// With the quincunx grid, a label region (label and ring) of more pixels than this has its
+  /// finest level sampled every second row and column instead (a quarter of the pixels): there
+  /// the plane's pixel noise lies far under its other errors (docs/refinement.md).
+  int quarter_grid_min_pixels = 4000;
   /// Estimate each camera's edge blur from the label outline and blur the sharper patch to match.
   bool estimate_blur = true;
   /// Model a linear gain gradient across the patch (vignetting, light fall-off) besides
@@ -74,9 +78,10 @@ struct PlaneRefinement {
   std::string message;
   PlaneInLeft plane;  ///< refined plane (the initial one when ok=false)
   double rms_grey = 0;
-  int iterations = 0;  ///< total over all levels
-  int pixels = 0;      ///< pixels used at the finest level (those its quincunx samples stand for)
-  double gain = 1, offset = 0;                 ///< right ~ gain * left + offset at convergence
+  int iterations = 0;           ///< total over all levels
+  int pixels = 0;               ///< pixels used at the finest level (those its samples stand for)
+  int samples = 0;              ///< samples taken of them (every pixel, half or a quarter)
+  double gain = 1, offset = 0;  ///< right ~ gain * left + offset at convergence
   double blur_left_px = 0, blur_right_px = 0;  ///< estimated edge blur sigma (0: not estimated)
   double depth_change_mm = 0;  ///< refined minus initial depth at the label centre ray
   /// Covariance of the inverse-depth plane (a, b, c) with 1/Z = a*x + b*y + c in normalised left

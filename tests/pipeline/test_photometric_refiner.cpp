@@ -79,10 +79,15 @@ TEST_CASE("photometric refiner converges at 0.85 m with a 100 mm baseline") {
   check_convergence(100, 850, 2.5, 0.05, 0.1, 0.2);
 }
 
-TEST_CASE("photometric refiner: quincunx samples of the finest level do as well as every pixel") {
-  // From presmooth_sigma 0.7 px on, the finest level is sampled every other pixel; just under it,
-  // every pixel. Both count the same label pixels, and the samples' planes are as accurate.
-  double sum_mm[2] = {0, 0}, sum_deg[2] = {0, 0};
+TEST_CASE(
+    "photometric refiner: quincunx and quarter samples of the finest level do as well as "
+    "every pixel") {
+  // From presmooth_sigma 0.7 px on, the levels are sampled every other pixel (a quincunx), and
+  // the finest level of a region over quarter_grid_min_pixels every second row and column; just
+  // under 0.7 px, every pixel. All count the same label pixels, and their planes are as accurate.
+  constexpr int kGrids = 3;  // every pixel, quincunx, quarter
+  const char* names[kGrids] = {"every pixel", "quincunx", "quarter"};
+  double sum_mm[kGrids] = {0, 0, 0}, sum_deg[kGrids] = {0, 0, 0};
   const int seeds = 4;
   for (int seed = 1; seed <= seeds; ++seed) {
     refine_test::LabelSceneSpec spec;
@@ -94,27 +99,38 @@ TEST_CASE("photometric refiner: quincunx samples of the finest level do as well 
     spec.in_plane_deg = 20 + 30.0 * seed;
     const auto scene = refine_test::render_label_scene(spec);
     const auto initial = perturbed_plane(scene, 20, 5);
-    labelpose::PhotometricRefinerOptions every_pixel, quincunx;
-    every_pixel.presmooth_sigma = 0.69;
-    quincunx.presmooth_sigma = 0.7;
-    const auto a = labelpose::refine_plane_photometric(scene.left, scene.right, scene.calib,
-                                                       scene.corners_left_px, initial, every_pixel);
-    const auto b = labelpose::refine_plane_photometric(scene.left, scene.right, scene.calib,
-                                                       scene.corners_left_px, initial, quincunx);
-    REQUIRE(a.ok);
-    REQUIRE(b.ok);
-    const PlaneError ea = plane_error(scene, a.plane), eb = plane_error(scene, b.plane);
-    std::printf("seed %d every pixel: %.4f mm %.4f deg, %d px; quincunx: %.4f mm %.4f deg, %d px\n",
-                seed, ea.centre_mm, ea.normal_deg, a.pixels, eb.centre_mm, eb.normal_deg, b.pixels);
-    CHECK(std::abs(b.pixels - a.pixels) < 0.03 * a.pixels);
-    sum_mm[0] += ea.centre_mm;
-    sum_mm[1] += eb.centre_mm;
-    sum_deg[0] += ea.normal_deg;
-    sum_deg[1] += eb.normal_deg;
+    labelpose::PhotometricRefinerOptions options[kGrids];
+    options[0].presmooth_sigma = 0.69;
+    options[1].presmooth_sigma = 0.7;
+    options[1].quarter_grid_min_pixels = 1 << 30;
+    options[2].presmooth_sigma = 0.7;
+    options[2].quarter_grid_min_pixels = 0;
+    labelpose::PlaneRefinement r[kGrids];
+    for (int g = 0; g < kGrids; ++g) {
+      r[g] = labelpose::refine_plane_photometric(scene.left, scene.right, scene.calib,
+                                                 scene.corners_left_px, initial, options[g]);
+      INFO(names[g] << ": " << r[g].message);
+      REQUIRE(r[g].ok);
+      const PlaneError e = plane_error(scene, r[g].plane);
+      std::printf("seed %d %s: %.4f mm %.4f deg, %d px, %d samples\n", seed, names[g], e.centre_mm,
+                  e.normal_deg, r[g].pixels, r[g].samples);
+      sum_mm[g] += e.centre_mm;
+      sum_deg[g] += e.normal_deg;
+    }
+    CHECK(r[0].samples == r[0].pixels);
+    for (int g = 1; g < kGrids; ++g) {
+      INFO(names[g]);
+      CHECK(std::abs(r[g].pixels - r[0].pixels) < 0.03 * r[0].pixels);
+      const double share = g == 1 ? 0.5 : 0.25;
+      CHECK(std::abs(r[g].samples - share * r[0].samples) < 0.03 * share * r[0].samples);
+    }
   }
-  CHECK(sum_mm[1] / seeds < 0.05);
-  CHECK(sum_mm[1] < 1.3 * sum_mm[0] + 0.01 * seeds);
-  CHECK(sum_deg[1] < 1.3 * sum_deg[0] + 0.02 * seeds);
+  for (int g = 1; g < kGrids; ++g) {
+    INFO(names[g]);
+    CHECK(sum_mm[g] / seeds < 0.05);
+    CHECK(sum_mm[g] < 1.3 * sum_mm[0] + 0.01 * seeds);
+    CHECK(sum_deg[g] < 1.3 * sum_deg[0] + 0.02 * seeds);
+  }
 }
 
 TEST_CASE("photometric refiner leaves out the box's edge: a box ending 8 mm past the label") {
