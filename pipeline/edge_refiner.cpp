@@ -6,9 +6,11 @@
 #include <cmath>
 #include <cstdint>
 #include <opencv2/calib3d.hpp>
+#include <optional>
 #include <vector>
 
 #include "pipeline/image_sampling.hpp"
+#include "pipeline/lens_distortion.hpp"
 
 namespace labelpose {
 
@@ -102,9 +104,12 @@ struct CameraModel {
   cv::Matx33d K;
   cv::Matx33d K_inv;
   cv::Mat dist;
+  std::optional<LensDistortion> lens;  // dist, when it has no thin-prism or tilt terms
 };
 
-// Ideal pixels (pinhole, no distortion) to raw distorted pixels, in one batch.
+// Ideal pixels (pinhole, no distortion) to raw distorted pixels, in one batch: through
+// LensDistortion where it holds the model (three points a profile; cv::projectPoints here was
+// 2.5 % of the close geometry's CPU, docs/performance.md, stop 26).
 void ideal_to_raw(const std::vector<cv::Point2d>& ideal, const CameraModel& cam,
                   std::vector<cv::Point2d>& raw) {
   std::vector<cv::Point3d> rays(ideal.size());
@@ -114,7 +119,12 @@ void ideal_to_raw(const std::vector<cv::Point2d>& ideal, const CameraModel& cam,
   }
   raw.clear();
   if (rays.empty()) return;
-  cv::projectPoints(rays, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), cam.K, cam.dist, raw);
+  if (!cam.lens) {
+    cv::projectPoints(rays, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), cam.K, cam.dist, raw);
+    return;
+  }
+  raw.resize(rays.size());
+  for (size_t i = 0; i < rays.size(); ++i) raw[i] = cam.lens->to_pixel(cam.K, rays[i].x, rays[i].y);
 }
 
 // Samples profiles across the side a->b (ideal pixels) and fits a line to their edge points;
@@ -375,7 +385,8 @@ QuadRefinement refine_quad_edges(const cv::Mat& gray, const std::array<cv::Point
     out.message = "edge refiner: image must be non-empty CV_8UC1";
     return out;
   }
-  CameraModel cam{camera_matrix, camera_matrix.inv(), dist};
+  CameraModel cam{camera_matrix, camera_matrix.inv(), dist, std::nullopt};
+  if (auto lens = LensDistortion::from(dist, "dist")) cam.lens = *lens;
 
   std::vector<cv::Point2d> raw_in(corners_px.begin(), corners_px.end()), norm_in;
   cv::undistortPoints(raw_in, norm_in, camera_matrix, dist);

@@ -12,6 +12,7 @@ cv::TermCriteria precise_undistort_criteria() {
 }
 
 Result<LensDistortion> LensDistortion::from(const cv::Mat& dist, const char* key) {
+  if (dist.empty()) return LensDistortion{};  // no distortion, as OpenCV reads an empty vector
   cv::Mat d;
   dist.convertTo(d, CV_64F);
   d = d.reshape(1, 1);

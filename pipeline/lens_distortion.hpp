@@ -19,8 +19,8 @@ cv::TermCriteria precise_undistort_criteria();
 struct LensDistortion {
   double k1 = 0, k2 = 0, p1 = 0, p2 = 0, k3 = 0, k4 = 0, k5 = 0, k6 = 0;
 
-  /// From a calibration's distortion vector (4, 5, 8, 12 or 14 entries); `key` names it in the
-  /// error (e.g. "D2").
+  /// From a calibration's distortion vector (4, 5, 8, 12 or 14 entries; empty: none); `key` names
+  /// it in the error (e.g. "D2").
   static Result<LensDistortion> from(const cv::Mat& dist, const char* key);
 
   /// Distorted normalised coordinates of (x, y) and their Jacobian (row-major d(xd, yd)/d(x, y)).
@@ -40,6 +40,15 @@ struct LensDistortion {
     J[1] = 2 * x * y * dradial + 2 * p1 * x + 2 * p2 * y;
     J[2] = 2 * x * y * dradial + 2 * p1 * x + 2 * p2 * y;
     J[3] = radial + 2 * y * y * dradial + 6 * p1 * y + 2 * p2 * x;
+  }
+
+  /// The raw pixel of undistorted normalised coordinates (x, y) through camera matrix M (its
+  /// focal lengths and principal point, as cv::projectPoints takes them). For batches of a few
+  /// points a call, where cv::projectPoints' checks and conversions cost more than its arithmetic.
+  [[nodiscard]] cv::Point2d to_pixel(const cv::Matx33d& M, double x, double y) const {
+    double xd, yd, J[4];
+    apply(x, y, xd, yd, J);
+    return {M(0, 0) * xd + M(0, 2), M(1, 1) * yd + M(1, 2)};
   }
 };
 

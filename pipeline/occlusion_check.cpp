@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "pipeline/image_sampling.hpp"
+#include "pipeline/lens_distortion.hpp"
 
 namespace labelpose {
 namespace {
@@ -97,7 +98,15 @@ OcclusionCheck check_occlusion(const cv::Mat& left_gray, const cv::Mat& right_gr
   }
   if (static_cast<int>(in_right.size()) < kMinSamples) return out;
   std::vector<cv::Point2d> rpx;
-  cv::projectPoints(in_right, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), calib.M2, calib.D2, rpx);
+  if (const auto lens = LensDistortion::from(calib.D2, "D2")) {
+    rpx.resize(in_right.size());
+    for (size_t i = 0; i < in_right.size(); ++i) {
+      const cv::Point3d& X = in_right[i];
+      rpx[i] = lens->to_pixel(calib.M2, X.x / X.z, X.y / X.z);
+    }
+  } else {
+    cv::projectPoints(in_right, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), calib.M2, calib.D2, rpx);
+  }
 
   // Smoothed copies of the two regions.
   auto smoothed = [](const cv::Mat& img, cv::Rect r) {

@@ -140,3 +140,19 @@ TEST_CASE("undistortion leaves a thin-prism lens to OpenCV", "[pixel_rays]") {
                       labelpose::precise_undistort_criteria());
   CHECK(ours == opencv);
 }
+
+TEST_CASE("the lens model projects as OpenCV does, for the 5- and 8-entry models and none",
+          "[pixel_rays]") {
+  const cv::Mat rational =
+      (cv::Mat_<double>(1, 8) << -0.2, 0.05, 0.0008, -0.0005, 0.01, 0.02, 0.003, 0.001);
+  for (const cv::Mat& D : {kD, rational, cv::Mat()}) {
+    INFO("distortion entries: " << D.total());
+    const auto lens = labelpose::LensDistortion::from(D, "D");
+    REQUIRE(lens);
+    std::vector<cv::Point2d> norm;
+    for (const auto& p : grid()) norm.emplace_back((p.x - 655.5) / 1010, (p.y - 470.25) / 1005);
+    std::vector<cv::Point2d> ours;
+    for (const auto& p : norm) ours.push_back(lens->to_pixel(kM, p.x, p.y));
+    CHECK(max_distance(ours, project(norm, D)) < 1e-9);
+  }
+}
