@@ -77,7 +77,7 @@ constexpr int kParams = 7;  // 3 plane (scaled inverse depth) + gain, gain x/y g
 // levels, smoothed further by the pyramid, only bring the finest one into its basin.
 // Every second row and column at the finest level cost up to 0.009 mm and 0.02 deg on the paper
 // geometry's labels (stop 22), but on regions over quarter_grid_min_pixels (most labels at the
-// close geometry, 0.7-1.0 m) only 0.001 mm and 0.002 deg: there the pixel noise's share of the
+// close geometry, 0.7-1.0 m) only 0.001 mm and 0.003 deg: there the pixel noise's share of the
 // error is small (stop 26).
 constexpr double kQuincunxMinSigmaPx = 0.7;
 using Vec7 = Eigen::Matrix<double, kParams, 1>;
