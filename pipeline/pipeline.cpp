@@ -7,6 +7,7 @@
 #include <cmath>
 #include <exception>
 #include <memory>
+#include <numeric>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -315,7 +316,12 @@ struct Pipeline::Impl {
   }
 
   PipelineResult run(const cv::Mat& left_in, const cv::Mat& right_in);
-  std::vector<RefinedQuad> refine(const cv::Mat& gray, const LabelDetections& det, bool left);
+  // The outlines of both images refined at full resolution, in one parallel loop: `lq` and `rq`
+  // in the detectors' order.
+  void refine(const cv::Mat& lg, const LabelDetections& ld, const cv::Mat& rg,
+              const LabelDetections& rd, std::vector<RefinedQuad>& lq,
+              std::vector<RefinedQuad>& rq) const;
+  RefinedQuad refine_one(const cv::Mat& gray, const LabelQuad& quad, bool left) const;
   // The fast method's stage 2: tracking for the outlines of four whole sides, SIFT for the rest.
   StereoMatches match_fast(const cv::Mat& lg, const cv::Mat& rg, const std::vector<RefinedQuad>& lq,
                            const std::vector<RefinedQuad>& rq) const;
@@ -340,57 +346,81 @@ struct Pipeline::Impl {
                    const char*& why) const;
 };
 
-std::vector<RefinedQuad> Pipeline::Impl::refine(const cv::Mat& gray, const LabelDetections& det,
-                                                bool left) {
+void Pipeline::Impl::refine(const cv::Mat& lg, const LabelDetections& ld, const cv::Mat& rg,
+                            const LabelDetections& rd, std::vector<RefinedQuad>& lq,
+                            std::vector<RefinedQuad>& rq) const {
+  const int nl = static_cast<int>(ld.quads.size());
+  const int n = nl + static_cast<int>(rd.quads.size());
+  lq.assign(ld.quads.size(), {});
+  rq.assign(rd.quads.size(), {});
+  // Both images in one loop, largest outlines first (the edge refiner's work grows with the
+  // perimeter): a long outline started last keeps one worker busy while the other waits. Refined
+  // one image after the other, the two workers waited 0.59 ms a pair at the end of the two
+  // loops, 0.21-0.26 ms in this one (close geometry, seed 8; docs/performance.md, stop 27).
+  auto quad_of = [&](int i) -> const LabelQuad& { return i < nl ? ld.quads[i] : rd.quads[i - nl]; };
+  std::vector<double> perimeter(n, 0.0);
+  for (int i = 0; i < n; ++i) {
+    const auto& c = quad_of(i).corners_px;
+    for (int k = 0; k < 4; ++k) perimeter[i] += cv::norm(c[(k + 1) % 4] - c[k]);
+  }
+  std::vector<int> order(n);
+  std::iota(order.begin(), order.end(), 0);
+  std::stable_sort(order.begin(), order.end(),
+                   [&](int a, int b) { return perimeter[a] > perimeter[b]; });
+  parallel(n, options.threads, [&](int k) {
+    const int i = order[k];
+    (i < nl ? lq[i] : rq[i - nl]) = refine_one(i < nl ? lg : rg, quad_of(i), i < nl);
+  });
+}
+
+RefinedQuad Pipeline::Impl::refine_one(const cv::Mat& gray, const LabelQuad& quad,
+                                       bool left) const {
   const cv::Matx33d& M = left ? calib.M1 : calib.M2;
   const cv::Mat& D = left ? calib.D1 : calib.D2;
-  std::vector<RefinedQuad> out(det.quads.size());
   const bool fast = options.method == PipelineMethod::fast;
-  parallel(static_cast<int>(out.size()), options.threads, [&](int i) {
-    RefinedQuad& r = out[i];
-    r.quad = det.quads[i];
-    bool have_normalised = false;
-    if (fast && options.refine.edges) {
-      const QuadRefinement q = refine_quad_edges(gray, r.quad.corners_px, M, D, edge_options);
-      int fitted_weak = 0;
-      for (int k = 0; k < 4 && q.ok; ++k)
-        fitted_weak += !side_at_cut(k, r.quad.cut_index) && q.edge_support[k] < kMinSideSupport;
-      if (q.ok && fitted_weak <= kMaxWeakSidesPerImage) {
-        r.quad.corners_px = q.corners_px;
-        r.normalised = q.corners_normalised;
-        have_normalised = true;
-        r.edge_support = q.edge_support;
-        r.edge_gap = q.edge_gap;
-        r.edge_blur_px = q.edge_blur_px;
-      } else {
-        // A disc in a dark square of print, a label's piece, a box's outline 10-20 px off the
-        // label's: until 21 Dec 2026 such an outline went on with no weak side, as a whole one.
-        // A fit with more weak sides than an occluder's corner makes is no better: a label hardly
-        // brighter than its box shows three or four. Until 22 Dec 2026 such an outline was
-        // dropped. Where the other image showed only the label's box, that box's outline was
-        // then found again in this image, where no outline stood any more, and reported for the
-        // label: 9-12 mm off on bench seeds 2 and 6.
-        refine_corners_subpix(gray, r.quad, options.detection.corner_window_px);
-        r.edges_fitted = false;
-        r.edge_support = {0, 0, 0, 0};
-        r.edge_gap = {1, 1, 1, 1};
-      }
+  RefinedQuad r;
+  r.quad = quad;
+  bool have_normalised = false;
+  if (fast && options.refine.edges) {
+    const QuadRefinement q = refine_quad_edges(gray, r.quad.corners_px, M, D, edge_options);
+    int fitted_weak = 0;
+    for (int k = 0; k < 4 && q.ok; ++k)
+      fitted_weak += !side_at_cut(k, r.quad.cut_index) && q.edge_support[k] < kMinSideSupport;
+    if (q.ok && fitted_weak <= kMaxWeakSidesPerImage) {
+      r.quad.corners_px = q.corners_px;
+      r.normalised = q.corners_normalised;
+      have_normalised = true;
+      r.edge_support = q.edge_support;
+      r.edge_gap = q.edge_gap;
+      r.edge_blur_px = q.edge_blur_px;
     } else {
+      // A disc in a dark square of print, a label's piece, a box's outline 10-20 px off the
+      // label's: until 21 Dec 2026 such an outline went on with no weak side, as a whole one.
+      // A fit with more weak sides than an occluder's corner makes is no better: a label hardly
+      // brighter than its box shows three or four. Until 22 Dec 2026 such an outline was
+      // dropped. Where the other image showed only the label's box, that box's outline was
+      // then found again in this image, where no outline stood any more, and reported for the
+      // label: 9-12 mm off on bench seeds 2 and 6.
       refine_corners_subpix(gray, r.quad, options.detection.corner_window_px);
+      r.edges_fitted = false;
+      r.edge_support = {0, 0, 0, 0};
+      r.edge_gap = {1, 1, 1, 1};
     }
-    // A cut corner shortens the two sides that meet there (side k runs from corner k to k+1).
-    for (int k = 0; k < 4; ++k)
-      r.weak_side[k] = !side_at_cut(k, r.quad.cut_index) && r.edge_support[k] < kMinSideSupport;
-    if (!have_normalised) {
-      std::vector<cv::Point2d> raw(r.quad.corners_px.begin(), r.quad.corners_px.end()), und;
-      cv::undistortPoints(raw, und, M, D);
-      for (int k = 0; k < 4; ++k) r.normalised[k] = und[k];
-    }
-    r.quad.centroid_px = cv::Point2d(0, 0);
-    for (const auto& p : r.quad.corners_px) r.quad.centroid_px += 0.25 * p;
-    r.ok = quad_inside(r.quad.corners_px, gray.size(), options.detection.border_margin_px);
-  });
-  return out;
+  } else {
+    refine_corners_subpix(gray, r.quad, options.detection.corner_window_px);
+  }
+  // A cut corner shortens the two sides that meet there (side k runs from corner k to k+1).
+  for (int k = 0; k < 4; ++k)
+    r.weak_side[k] = !side_at_cut(k, r.quad.cut_index) && r.edge_support[k] < kMinSideSupport;
+  if (!have_normalised) {
+    std::vector<cv::Point2d> raw(r.quad.corners_px.begin(), r.quad.corners_px.end()), und;
+    cv::undistortPoints(raw, und, M, D);
+    for (int k = 0; k < 4; ++k) r.normalised[k] = und[k];
+  }
+  r.quad.centroid_px = cv::Point2d(0, 0);
+  for (const auto& p : r.quad.corners_px) r.quad.centroid_px += 0.25 * p;
+  r.ok = quad_inside(r.quad.corners_px, gray.size(), options.detection.border_margin_px);
+  return r;
 }
 
 StereoMatches Pipeline::Impl::match_fast(const cv::Mat& lg, const cv::Mat& rg,
@@ -970,8 +1000,8 @@ PipelineResult Pipeline::Impl::run(const cv::Mat& left_in, const cv::Mat& right_
   });
   res.timing.detect_ms = ms_since(t);
   t = Clock::now();
-  std::vector<RefinedQuad> lq_all = refine(lg, ld, true);
-  std::vector<RefinedQuad> rq_all = refine(rg, rd, false);
+  std::vector<RefinedQuad> lq_all, rq_all;
+  refine(lg, ld, rg, rd, lq_all, rq_all);
   std::vector<RefinedQuad> lq, rq;
   for (auto& q : lq_all) {
     if (q.ok) {
