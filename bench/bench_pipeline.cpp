@@ -2,6 +2,7 @@
 // Accuracy and speed of the pipeline on a fixed, seeded set of rendered scenes, beside the
 // Cramér–Rao bound of the same scenes; the figures of docs/performance.md.
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -199,8 +200,55 @@ std::vector<LabelBound> label_bounds(const Scene& clean, double noise_sigma) {
   return out;
 }
 
+// How a fully visible truth label looks from the left camera: the misses are not spread evenly
+// over the labels, and recall by kind says which labels a target holds for and which it does not.
+struct LabelView {
+  double shortest_side_px = 0;  // the shortest of its four sides in the left image
+  double tilt_deg = 0;          // its normal against the ray to its centroid
+};
+
+LabelView view_of(const TruthLabel& tl) {
+  LabelView v;
+  const cv::Vec3d ray = -tl.pose.centroid_mm / cv::norm(tl.pose.centroid_mm);
+  v.tilt_deg = std::acos(std::clamp(ray.dot(tl.pose.z_axis), -1.0, 1.0)) * 180 / CV_PI;
+  const auto& c = tl.pose.corners_left_px;
+  v.shortest_side_px = 1e18;
+  for (int k = 0; k < 4; ++k)
+    v.shortest_side_px = std::min(v.shortest_side_px, cv::norm(c[(k + 1) % 4] - c[k]));
+  return v;
+}
+
+// The rows of the recall-by-kind table: a label counts in one row of each group (its size in the
+// image, its tilt, whether a corner is cut).
+struct LabelKind {
+  const char* name;
+  bool (*holds)(const TruthLabel&, const LabelView&);
+};
+const std::array<LabelKind, 8> kLabelKinds{{
+    {"shortest side in the left image under 25 px",
+     [](const TruthLabel&, const LabelView& v) { return v.shortest_side_px < 25; }},
+    {"shortest side 25-40 px",
+     [](const TruthLabel&, const LabelView& v) {
+       return v.shortest_side_px >= 25 && v.shortest_side_px < 40;
+     }},
+    {"shortest side 40 px or more",
+     [](const TruthLabel&, const LabelView& v) { return v.shortest_side_px >= 40; }},
+    {"tilted under 45 deg to the viewing ray",
+     [](const TruthLabel&, const LabelView& v) { return v.tilt_deg < 45; }},
+    {"tilted 45-60 deg",
+     [](const TruthLabel&, const LabelView& v) { return v.tilt_deg >= 45 && v.tilt_deg < 60; }},
+    {"tilted 60 deg or more",
+     [](const TruthLabel&, const LabelView& v) { return v.tilt_deg >= 60; }},
+    {"with a cut corner",
+     [](const TruthLabel& t, const LabelView&) { return t.cut_corner_index >= 0; }},
+    {"without a cut corner",
+     [](const TruthLabel& t, const LabelView&) { return t.cut_corner_index < 0; }},
+}};
+
 struct MethodStats {
   int truth_visible = 0, tp = 0, fp = 0, scenes_with_truth = 0, best_valid = 0, failed_runs = 0;
+  // Per row of kLabelKinds: fully visible truth labels of that kind, and how many were found.
+  std::array<int, kLabelKinds.size()> kind_visible{}, kind_found{};
   int fp_nearly_visible = 0;
   int wrong_size = 0;  // true positives of another outline (other_outline())
   std::vector<double> centroid, distance, normal, in_plane;
@@ -328,8 +376,7 @@ void explain_scene(int index, const Scene& scene, const PipelineResult& res,
       if (cv::norm(l.centroid_mm - tl.pose.centroid_mm) <= 0.3 * tl.pose.short_side_mm)
         found = true;
     if (found || !tl.fully_visible) continue;
-    const cv::Vec3d view = -tl.pose.centroid_mm / cv::norm(tl.pose.centroid_mm);
-    const double tilt = std::acos(std::clamp(view.dot(tl.pose.z_axis), -1.0, 1.0)) * 180 / CV_PI;
+    const double tilt = view_of(tl).tilt_deg;
     const double side_px = cv::norm(tl.pose.corners_left_px[1] - tl.pose.corners_left_px[0]);
     const double side2_px = cv::norm(tl.pose.corners_left_px[3] - tl.pose.corners_left_px[0]);
     cv::Point2d at(0, 0);
@@ -449,6 +496,19 @@ int main(int argc, char** argv) {
         st.tp += s.true_positives;
         st.fp += s.false_positives;
         st.fp_nearly_visible += s.false_positives_nearly_visible;
+        for (size_t t = 0; t < scene.labels.size(); ++t) {
+          const TruthLabel& tl = scene.labels[t];
+          if (!tl.fully_visible) continue;
+          const bool found = std::any_of(
+              s.errors.begin(), s.errors.end(),
+              [&](const LabelError& e) { return e.truth_index == static_cast<int>(t); });
+          const LabelView v = view_of(tl);
+          for (size_t k = 0; k < kLabelKinds.size(); ++k) {
+            if (!kLabelKinds[k].holds(tl, v)) continue;
+            ++st.kind_visible[k];
+            st.kind_found[k] += found ? 1 : 0;
+          }
+        }
         if (s.truth_visible > 0) {
           ++st.scenes_with_truth;
           st.best_valid += s.best_valid ? 1 : 0;
@@ -575,6 +635,18 @@ int main(int argc, char** argv) {
     row(
         "median CPU time, all threads (ms)",
         [&](const MethodStats& s) { return fmt(median(s.t_cpu), 1); }, "");
+    std::printf("\n| recall by kind of label, %% (found / fully visible) |");
+    for (const auto& m : args.methods) std::printf(" %s |", m.c_str());
+    std::printf("\n|---|");
+    for (size_t i = 0; i < args.methods.size(); ++i) std::printf("---|");
+    std::printf("\n");
+    for (size_t k = 0; k < kLabelKinds.size(); ++k) {
+      std::printf("| %s |", kLabelKinds[k].name);
+      for (const auto& st : stats)
+        std::printf(" %s (%d / %d) |", pct(st.kind_found[k], st.kind_visible[k]).c_str(),
+                    st.kind_found[k], st.kind_visible[k]);
+      std::printf("\n");
+    }
     if (stats.size() == 2)
       std::printf("\nspeed ratio paper/fast (median total): %.1fx\n",
                   median(stats[1].t_total) / median(stats[0].t_total));
