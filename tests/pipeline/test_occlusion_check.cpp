@@ -10,17 +10,6 @@
 using namespace labelpose;
 using namespace labelpose::testing;
 
-namespace {
-
-Plane plane_of(const TruthLabel& t) {
-  Plane p;
-  p.normal = t.pose.z_axis;
-  p.offset_mm = -t.pose.z_axis.dot(t.pose.centroid_mm);
-  return p;
-}
-
-}  // namespace
-
 TEST_CASE("occlusion check: a label under a closer box disagrees, a whole one does not",
           "[pipeline][occlusion]") {
   const RigGeometry rig = RigGeometry::close();

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "pipeline/label_pose.hpp"
+#include "pipeline/reconstruction.hpp"
 #include "pipeline/result.hpp"
 #include "pipeline/stereo_calibration.hpp"
 
@@ -63,6 +64,15 @@ struct TruthLabel {
   int cut_corner_index = -1;  ///< which of corners_mm is cut off, -1 none
   double cut_leg_mm = 0;      ///< length of each chamfer leg along the label sides (0: no cut)
 };
+
+/// The plane a truth label lies on, as the pipeline writes planes (left camera frame, normal
+/// toward the camera).
+inline Plane plane_of(const TruthLabel& t) {
+  Plane p;
+  p.normal = t.pose.z_axis;
+  p.offset_mm = -t.pose.z_axis.dot(t.pose.centroid_mm);
+  return p;
+}
 
 /// One rendered stereo pair and everything that was used to make it.
 struct Scene {
