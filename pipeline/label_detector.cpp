@@ -86,6 +86,7 @@ bool quad_from_polygon(const std::vector<cv::Point>& poly, const DetectionOption
   // (s+2 → s+1). The missing corner is where they meet.
   const cv::Point2d a0 = poly[(s + 4) % 5], a1 = poly[s];
   const cv::Point2d b0 = poly[(s + 2) % 5], b1 = poly[(s + 1) % 5];
+  q.chamfer_px = {a1, b1};
   cv::Point2d corner;
   if (!intersect_lines(a0, a1, b0, b1, corner)) return false;
   // A real chamfer leaves the missing corner close by; far away means two nearly parallel sides.
@@ -474,6 +475,7 @@ bool find_inner_label(const cv::Mat& gray, const Host& host, const DetectionOpti
   if (!find_inner_label_at(flat, local, mask, core, o, close_px, inner, &ignored)) return false;
   const cv::Point2d shift(box.x, box.y);
   for (auto& p : inner.corners_px) p += shift;
+  for (auto& p : inner.chamfer_px) p += shift;
   inner.centroid_px += shift;
   return true;
 }
@@ -639,6 +641,8 @@ LabelDetections LabelDetector::detect(const cv::Mat& gray) {
     // Pixel centres: full = (small + 0.5) / s - 0.5.
     for (auto& p : q.corners_px)
       p = (p + cv::Point2d(0.5, 0.5)) * (1.0 / s) - cv::Point2d(0.5, 0.5);
+    for (auto& p : q.chamfer_px)
+      p = (p + cv::Point2d(0.5, 0.5)) * (1.0 / s) - cv::Point2d(0.5, 0.5);
     q.centroid_px = (q.centroid_px + cv::Point2d(0.5, 0.5)) * (1.0 / s) - cv::Point2d(0.5, 0.5);
     q.area_px /= s * s;
     return q;
@@ -732,7 +736,10 @@ LabelDetections LabelDetector::detect(const cv::Mat& gray) {
     if (!quad_inside(inner.corners_px, gray.size(), options_.border_margin_px)) continue;
     // A cut corner here is as likely a box over the label's corner, the two boxes' tops one
     // region (bench seeds 1-4: three such false positives, against three real cut corners).
-    if (inner.cut_corner) continue;
+    // Until 24 Dec 2026 such a quad was dropped here; the pipeline now reports it only where the
+    // rig can tell a box's edge from a chamfer and the other image shows the edges at its cut
+    // corner on the label's plane.
+    inner.cut_unconfirmed = inner.cut_corner;
     // Inside a quad already found: not new. Around smaller ones: they are pieces of its paper
     // (a densely printed label falls apart at detection resolution), which it replaces.
     bool known = false;

@@ -18,6 +18,14 @@ struct LabelQuad {
   std::array<cv::Point2d, 4> corners_px{};
   bool cut_corner = false;
   int cut_index = -1;  ///< which corner is the reconstructed one, -1 none
+  /// When cut_corner: the chamfer's two ends as the detector found them (raw full-resolution px),
+  /// the cut polygon's corners on either side of the missing one.
+  std::array<cv::Point2d, 2> chamfer_px{};
+  /// A cut corner found by the search inside a region that gave no quad. There a box over the
+  /// label's corner, the two boxes' tops one region, looks the same as a chamfer in one image;
+  /// the pipeline reports such a label only where the rig can tell the two apart and the edges at
+  /// the cut corner lie on the label's plane (pipeline/edge_on_plane.hpp).
+  bool cut_unconfirmed = false;
   cv::Point2d centroid_px{0, 0};
   double area_px = 0;    ///< polygon area, full-resolution px²
   double mean_grey = 0;  ///< interior mean (detection resolution)

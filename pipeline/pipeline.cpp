@@ -12,6 +12,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "pipeline/best_label.hpp"
+#include "pipeline/edge_on_plane.hpp"
 #include "pipeline/edge_refiner.hpp"
 #include "pipeline/label_detector.hpp"
 #include "pipeline/label_matcher.hpp"
@@ -89,6 +90,47 @@ constexpr double kTransferredSideSupport = 0.7;
 // 0.28 of the side without any edge; an outline of no label, 0.19); the far side of a steeply
 // tilted label, or print along a side, moves points off the line here and there (0.03 at most).
 constexpr double kMaxEdgeGap = 0.15;
+
+// How far (px, across the edge) the other image may put an edge at a cut corner found inside a
+// box's region from where the label's plane carries it (pipeline/edge_on_plane.hpp). A box over
+// the label's corner, 60 mm closer than the label, puts its edge 1.3 px off at 1.5 m with a 50 mm
+// baseline, times the sine of the edge's angle to the epipolar lines; the plane and the edge's
+// position on the mean profile are good to a tenth of a pixel.
+constexpr double kMaxCutEdgeOffsetPx = 0.5;
+// The least a box lying over a label's corner is closer to the cameras than the label: it rests
+// on the label's box or on others around it, so its top is at least a carton's height above the
+// label's (mm). The renderer's occluders are 60-160 mm closer.
+constexpr double kMinOccluderLiftMm = 60;
+// The disparity such a box must add (px) for the test above to see its edge: six times the
+// offset allowed, so that an edge at 10 degrees or more to the epipolar lines shows. At 1.5 m
+// with a 50 mm baseline a 60 mm lift adds 1.3 px, and a box's edge over a label's corner is no
+// more than a chamfer to the cameras; at 0.85 m with 100 mm it adds 8 px.
+constexpr double kMinOccluderDisparityPx = 6 * kMaxCutEdgeOffsetPx;
+// Why a pair with a cut corner found inside a box is dropped; the other image's outline is then
+// looked for as one found in that image only.
+constexpr const char* kCutCornerUnresolved =
+    "its cut corner, found inside a box, may be a box's edge: too far for the rig to tell";
+constexpr const char* kCutCornerOffPlane =
+    "its cut corner, found inside a box, has an edge off the label's plane";
+
+// The disparity (px) that a box kMinOccluderLiftMm closer than a label at depth z_mm adds to it.
+double occluder_disparity_px(const StereoCalibration& c, double z_mm) {
+  const double closer = std::max(1.0, z_mm - kMinOccluderLiftMm);
+  return c.M1(0, 0) * c.baseline_mm() * (1.0 / closer - 1.0 / z_mm);
+}
+
+// The three edges at a cut corner, as the detector found them: the chamfer, and the two sides
+// that lead to it, each from its other corner to the chamfer's end on it.
+std::array<std::array<cv::Point2d, 2>, 3> edges_at_cut(const LabelQuad& q) {
+  const cv::Point2d& prev = q.corners_px[(q.cut_index + 3) % 4];
+  const cv::Point2d& next = q.corners_px[(q.cut_index + 1) % 4];
+  const cv::Point2d& a = q.chamfer_px[0];
+  const cv::Point2d& b = q.chamfer_px[1];
+  // Chamfer end a lies on one of the two sides: the one whose far corner is nearer to it.
+  const bool a_on_prev =
+      cv::norm(a - prev) + cv::norm(b - next) <= cv::norm(a - next) + cv::norm(b - prev);
+  return {{{a, b}, {a_on_prev ? prev : next, a}, {a_on_prev ? next : prev, b}}};
+}
 
 // Side k (corner k to k+1) ends at the chamfer of a cut corner at `cut` (-1: none): it is
 // shortened, so its edge support does not say whether something is over it.
@@ -934,6 +976,28 @@ bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const Ref
       return reject("the plane puts its stereo corners elsewhere along their rays");
   }
 
+  // A cut corner found inside a box's region may be a box over the label's corner. Its edge then
+  // stands in for one of the three edges there (the chamfer, or a side leading to it): reported
+  // only where the rig resolves such a box at the label's depth and the other image shows all
+  // three edges where the label's plane puts them.
+  if (fast) {
+    for (const bool left : {true, false}) {
+      const LabelQuad& q = left ? lq_in.quad : rq.quad;
+      if (!q.cut_unconfirmed) continue;
+      cv::Point2d mid(0, 0);
+      for (const auto& n : lq.normalised) mid += 0.25 * n;
+      cv::Vec3d centre;
+      if (!ray_plane(plane, mid, centre) ||
+          occluder_disparity_px(calib, centre[2]) < kMinOccluderDisparityPx)
+        return reject(kCutCornerUnresolved);
+      for (const auto& edge : edges_at_cut(q)) {
+        const EdgeOnPlane e = check_edge_on_plane(left ? lg : rg, left ? rg : lg, calib, left, edge,
+                                                  q.centroid_px, plane);
+        if (!e.found || std::abs(e.offset_px) > kMaxCutEdgeOffsetPx)
+          return reject(kCutCornerOffPlane);
+      }
+    }
+  }
   // A box whose label is hidden (by another box, or turned away) can pass every test above: its
   // cardboard is brighter than the bin and textured enough for SIFT. A label carries print.
   if (fast && print_spread(lg, lq.quad.corners_px) < o.reconstruction.min_print_spread)
@@ -1052,6 +1116,30 @@ PipelineResult Pipeline::Impl::run(const cv::Mat& left_in, const cv::Mat& right_
   if (fast && options.refine.edges) {
     std::vector<char> lpaired(lq.size(), 0), rpaired(rq.size(), 0);
     for (const auto& p : sm.pairs) lpaired[p.left] = rpaired[p.right] = 1;
+    // A pair dropped for a cut corner found inside a box: that outline is no label's, and the
+    // other image's is looked for as one found there only (it was, before that outline was kept).
+    std::vector<char> l_gone(lq.size(), 0), r_gone(rq.size(), 0);
+    bool any_gone = false;
+    for (const auto& p : sm.pairs) {
+      if (fate[p.left] != kCutCornerOffPlane && fate[p.left] != kCutCornerUnresolved) continue;
+      const bool l_cut = lq[p.left].quad.cut_unconfirmed, r_cut = rq[p.right].quad.cut_unconfirmed;
+      if (l_cut == r_cut) continue;
+      any_gone = true;
+      if (l_cut) {
+        l_gone[p.left] = 1;
+        rpaired[p.right] = 0;
+      } else {
+        r_gone[p.right] = 1;
+        lpaired[p.left] = 0;
+      }
+    }
+    std::vector<RefinedQuad> l_less, r_less;  // the outlines the detector found, less those
+    for (size_t i = 0; any_gone && i < lq.size(); ++i)
+      if (!l_gone[i]) l_less.push_back(lq[i]);
+    for (size_t j = 0; any_gone && j < rq.size(); ++j)
+      if (!r_gone[j]) r_less.push_back(rq[j]);
+    const std::vector<RefinedQuad>& l_seen = any_gone ? l_less : lq;
+    const std::vector<RefinedQuad>& r_seen = any_gone ? r_less : rq;
     double z_lo = kRecoverMinDepthMm, z_hi = kRecoverMaxDepthMm;
     if (!res.labels.empty()) {
       z_lo = 1e300;
@@ -1086,7 +1174,7 @@ PipelineResult Pipeline::Impl::run(const cv::Mat& left_in, const cv::Mat& right_
       }
       RefinedQuad r;
       if (!recover(job.into_right ? lg : rg, job.into_right ? rg : lg, q, job.into_right, z_lo,
-                   z_hi, job.into_right ? rq : lq, r)) {
+                   z_hi, job.into_right ? r_seen : l_seen, r)) {
         if (job.into_right)
           fate[job.index] = "in the left image only; no whole outline along its epipolar line";
         return;

@@ -76,11 +76,12 @@ PipelineResult run_bench_scene(const RigGeometry& rig, std::uint64_t scene_seed,
   return r;
 }
 
-// Bench scene `scene_seed` at the paper geometry: the label at index `label` is reported, within
-// the paper geometry's accuracy bars (4 mm, 8 degrees), with its own outline.
-void check_bench_label(std::uint64_t scene_seed, size_t label) {
+// Bench scene `scene_seed` at `rig` (the paper geometry unless given): the label at index `label`
+// is reported, within the paper geometry's accuracy bars (4 mm, 8 degrees), with its own outline.
+void check_bench_label(std::uint64_t scene_seed, size_t label,
+                       const RigGeometry& rig = RigGeometry::paper()) {
   TruthLabel truth;
-  const PipelineResult r = run_bench_scene(RigGeometry::paper(), scene_seed, label, true, truth);
+  const PipelineResult r = run_bench_scene(rig, scene_seed, label, true, truth);
   const LabelPose* found = nullptr;
   for (const auto& l : r.labels)
     if (cv::norm(l.centroid_mm - truth.pose.centroid_mm) < 0.3 * truth.pose.short_side_mm)
@@ -335,4 +336,33 @@ TEST_CASE("pipeline: a pair the two images align on no plane is not reported",
     INFO("reported " << l.long_side_mm << " x " << l.short_side_mm << " mm at " << l.centroid_mm);
     CHECK(cv::norm(l.centroid_mm - truth.pose.centroid_mm) < 0.3 * truth.pose.short_side_mm);
   }
+}
+
+// Bench scene 8 of seed 9 (close geometry), label 5: 62 x 32 mm with a cut corner, its box running
+// off the image. Its own region is notched by the print at the chamfer (solidity 0.63), so no
+// detector quad in the left image; the search inside its box's region finds it with its cut
+// corner, which until 24 Dec 2026 was dropped there as possibly a box over the corner. At 0.85 m
+// with a 100 mm baseline the right image tells: the chamfer and both sides leading to it are
+// where the label's plane puts them. Likewise bench scene 19 of seed 2, label 10 (73 x 55 mm, its
+// corner cut), which in the left image only the search inside its box's region finds.
+TEST_CASE(
+    "pipeline: a cut-corner label found inside its box's region is reported where the rig "
+    "can tell",
+    "[pipeline][end_to_end]") {
+  check_bench_label(9008, 5, RigGeometry::close());
+  check_bench_label(2019, 10, RigGeometry::close());
+}
+
+// Bench scene 12 of seed 4 (close geometry), label 7: a closer box over a third of it. The search
+// inside the box's region finds the rest of its paper as an outline with a cut corner, one side of
+// it the box's edge: 8 px off where the label's plane puts it in the other image. And bench scene
+// 12 of seed 8 (paper geometry), label 13: the same case at 1.5 m with a 50 mm baseline, where a
+// box 60 mm closer adds 1.3 px of disparity, too little to tell its edge from a chamfer. Both were
+// reported (6.5 and 4.8 mm off) while the search kept such outlines without these tests.
+TEST_CASE(
+    "pipeline: a box over a label's corner, taken for a cut corner inside a region, is not "
+    "reported",
+    "[pipeline][end_to_end]") {
+  check_bench_label_not_reported(RigGeometry::close(), 4012, 7);
+  check_bench_label_not_reported(RigGeometry::paper(), 8012, 13);
 }
