@@ -676,6 +676,11 @@ bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const Ref
   for (const auto& p : pts) zs.push_back(p[2]);
   std::nth_element(zs.begin(), zs.begin() + zs.size() / 2, zs.end());
   const double z_med = zs[zs.size() / 2];
+  // A cut corner found inside a box's region, where the rig cannot tell a box over the label's
+  // corner from a chamfer (see below): dropped before the work that follows.
+  const bool cut_unconfirmed = lq_in.quad.cut_unconfirmed || rq.quad.cut_unconfirmed;
+  if (fast && cut_unconfirmed && occluder_disparity_px(calib, z_med) < kMinOccluderDisparityPx)
+    return reject(kCutCornerUnresolved);
   const double thr = std::max(
       0.5, o.reconstruction.plane_inlier_sigma * depth_sigma_mm(calib, z_med, kFeatureSigmaPx));
   const PlaneFit feature_fit = fit_plane_robust(pts, thr, o.reconstruction.ransac_iterations);
@@ -978,18 +983,12 @@ bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const Ref
 
   // A cut corner found inside a box's region may be a box over the label's corner. Its edge then
   // stands in for one of the three edges there (the chamfer, or a side leading to it): reported
-  // only where the rig resolves such a box at the label's depth and the other image shows all
-  // three edges where the label's plane puts them.
-  if (fast) {
+  // only where the rig resolves such a box at the label's depth (its features' median depth, as
+  // above) and the other image shows all three edges where the label's plane puts them.
+  if (fast && cut_unconfirmed) {
     for (const bool left : {true, false}) {
       const LabelQuad& q = left ? lq_in.quad : rq.quad;
       if (!q.cut_unconfirmed) continue;
-      cv::Point2d mid(0, 0);
-      for (const auto& n : lq.normalised) mid += 0.25 * n;
-      cv::Vec3d centre;
-      if (!ray_plane(plane, mid, centre) ||
-          occluder_disparity_px(calib, centre[2]) < kMinOccluderDisparityPx)
-        return reject(kCutCornerUnresolved);
       for (const auto& edge : edges_at_cut(q)) {
         const EdgeOnPlane e = check_edge_on_plane(left ? lg : rg, left ? rg : lg, calib, left, edge,
                                                   q.centroid_px, plane);
