@@ -639,11 +639,12 @@ LabelDetections LabelDetector::detect(const cv::Mat& gray) {
   // must not stand in for the label. When no paper outline is found, the inner quad stays.
   auto to_full = [s](LabelQuad q) {
     // Pixel centres: full = (small + 0.5) / s - 0.5.
-    for (auto& p : q.corners_px)
+    auto full = [s](cv::Point2d& p) {
       p = (p + cv::Point2d(0.5, 0.5)) * (1.0 / s) - cv::Point2d(0.5, 0.5);
-    for (auto& p : q.chamfer_px)
-      p = (p + cv::Point2d(0.5, 0.5)) * (1.0 / s) - cv::Point2d(0.5, 0.5);
-    q.centroid_px = (q.centroid_px + cv::Point2d(0.5, 0.5)) * (1.0 / s) - cv::Point2d(0.5, 0.5);
+    };
+    for (auto& p : q.corners_px) full(p);
+    for (auto& p : q.chamfer_px) full(p);
+    full(q.centroid_px);
     q.area_px /= s * s;
     return q;
   };

@@ -379,10 +379,11 @@ struct Pipeline::Impl {
                         bool same_index_only, std::vector<LabelPose>& out, double& photo_ms,
                         std::vector<const char*>& left_fate) const;
   // The outline of a label found in image `from` only, looked for in image `to` (right when
-  // `into_right`); false when no whole outline is there.
+  // `into_right`); false when no whole outline is there. `gone_in_to[i]`: found_in_to[i] was
+  // shown to be no label's outline, and does not stand in the way.
   bool recover(const cv::Mat& from, const cv::Mat& to, const RefinedQuad& q, bool into_right,
                double z_lo, double z_hi, const std::vector<RefinedQuad>& found_in_to,
-               RefinedQuad& out) const;
+               const std::vector<char>& gone_in_to, RefinedQuad& out) const;
   bool reconstruct(const cv::Mat& lg, const cv::Mat& rg, const RefinedQuad& lq_in,
                    const RefinedQuad& rq, const LabelPair& pair, LabelPose& pose, double& refine_ms,
                    const char*& why) const;
@@ -613,7 +614,8 @@ int Pipeline::Impl::reconstruct_pairs(const cv::Mat& lg, const cv::Mat& rg,
 
 bool Pipeline::Impl::recover(const cv::Mat& from, const cv::Mat& to, const RefinedQuad& q,
                              bool into_right, double z_lo, double z_hi,
-                             const std::vector<RefinedQuad>& found_in_to, RefinedQuad& out) const {
+                             const std::vector<RefinedQuad>& found_in_to,
+                             const std::vector<char>& gone_in_to, RefinedQuad& out) const {
   std::vector<cv::Point2d> c_raw{q.quad.centroid_px}, c_norm;
   cv::undistortPoints(c_raw, c_norm, into_right ? calib.M1 : calib.M2,
                       into_right ? calib.D1 : calib.D2);
@@ -623,8 +625,9 @@ bool Pipeline::Impl::recover(const cv::Mat& from, const cv::Mat& to, const Refin
   // Where the detector did find an outline in `to`, it was no detection miss: the pair failed
   // matching for other reasons.
   const cv::Point2d at = q.quad.centroid_px + offset;
-  for (const auto& o : found_in_to) {
-    if (cv::norm(o.quad.centroid_px - at) < 0.25 * std::sqrt(std::max(q.quad.area_px, 1.0)))
+  for (size_t i = 0; i < found_in_to.size(); ++i) {
+    if (!gone_in_to[i] && cv::norm(found_in_to[i].quad.centroid_px - at) <
+                              0.25 * std::sqrt(std::max(q.quad.area_px, 1.0)))
       return false;
   }
   std::array<cv::Point2d, 4> guess{};
@@ -1118,12 +1121,10 @@ PipelineResult Pipeline::Impl::run(const cv::Mat& left_in, const cv::Mat& right_
     // A pair dropped for a cut corner found inside a box: that outline is no label's, and the
     // other image's is looked for as one found there only (it was, before that outline was kept).
     std::vector<char> l_gone(lq.size(), 0), r_gone(rq.size(), 0);
-    bool any_gone = false;
     for (const auto& p : sm.pairs) {
       if (fate[p.left] != kCutCornerOffPlane && fate[p.left] != kCutCornerUnresolved) continue;
       const bool l_cut = lq[p.left].quad.cut_unconfirmed, r_cut = rq[p.right].quad.cut_unconfirmed;
       if (l_cut == r_cut) continue;
-      any_gone = true;
       if (l_cut) {
         l_gone[p.left] = 1;
         rpaired[p.right] = 0;
@@ -1132,13 +1133,6 @@ PipelineResult Pipeline::Impl::run(const cv::Mat& left_in, const cv::Mat& right_
         lpaired[p.left] = 0;
       }
     }
-    std::vector<RefinedQuad> l_less, r_less;  // the outlines the detector found, less those
-    for (size_t i = 0; any_gone && i < lq.size(); ++i)
-      if (!l_gone[i]) l_less.push_back(lq[i]);
-    for (size_t j = 0; any_gone && j < rq.size(); ++j)
-      if (!r_gone[j]) r_less.push_back(rq[j]);
-    const std::vector<RefinedQuad>& l_seen = any_gone ? l_less : lq;
-    const std::vector<RefinedQuad>& r_seen = any_gone ? r_less : rq;
     double z_lo = kRecoverMinDepthMm, z_hi = kRecoverMaxDepthMm;
     if (!res.labels.empty()) {
       z_lo = 1e300;
@@ -1173,7 +1167,7 @@ PipelineResult Pipeline::Impl::run(const cv::Mat& left_in, const cv::Mat& right_
       }
       RefinedQuad r;
       if (!recover(job.into_right ? lg : rg, job.into_right ? rg : lg, q, job.into_right, z_lo,
-                   z_hi, job.into_right ? r_seen : l_seen, r)) {
+                   z_hi, job.into_right ? rq : lq, job.into_right ? r_gone : l_gone, r)) {
         if (job.into_right)
           fate[job.index] = "in the left image only; no whole outline along its epipolar line";
         return;
