@@ -503,8 +503,9 @@ bool quad_inside(const std::array<cv::Point2d, 4>& corners_px, cv::Size size, do
   return true;
 }
 
-LabelDetector::LabelDetector(const DetectionOptions& options, MserRegions regions)
-    : options_(options) {
+LabelDetector::LabelDetector(const DetectionOptions& options, MserRegions regions,
+                             RegionCutCorners region_cuts)
+    : options_(options), region_cuts_(region_cuts) {
   close_kernel_ = cv::getStructuringElement(cv::MORPH_RECT,
                                             cv::Size(2 * kCloseRadius + 1, 2 * kCloseRadius + 1));
   const double s2 = options.detect_scale * options.detect_scale;
@@ -740,6 +741,7 @@ LabelDetections LabelDetector::detect(const cv::Mat& gray) {
     // Until 24 Dec 2026 such a quad was dropped here; the pipeline now reports it only where the
     // rig can tell a box's edge from a chamfer and the other image shows the edges at its cut
     // corner on the label's plane.
+    if (inner.cut_corner && region_cuts_ == RegionCutCorners::drop) continue;
     inner.cut_unconfirmed = inner.cut_corner;
     // Inside a quad already found: not new. Around smaller ones: they are pieces of its paper
     // (a densely printed label falls apart at detection resolution), which it replaces.

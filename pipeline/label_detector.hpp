@@ -51,16 +51,23 @@ struct LabelDetections {
 /// detector's. `both` is OpenCV's default, kept for the paper-faithful method.
 enum class MserRegions { bright, both };
 
+/// What the search inside a region that gives no quad does with a label it finds with a cut
+/// corner: `mark` it (LabelQuad::cut_unconfirmed) for the fast pipeline's stereo tests, or `drop`
+/// it, as the detector did until 24 Dec 2026 and the paper-faithful method, which has no such
+/// tests, still does.
+enum class RegionCutCorners { mark, drop };
+
 /// Owns the MSER instance and scratch buffers; one per thread.
 class LabelDetector {
  public:
-  explicit LabelDetector(const DetectionOptions& options,
-                         MserRegions regions = MserRegions::bright);
+  explicit LabelDetector(const DetectionOptions& options, MserRegions regions = MserRegions::bright,
+                         RegionCutCorners region_cuts = RegionCutCorners::mark);
   /// gray: CV_8UC1. Corners are pixel-accurate here (refinement is a separate step).
   LabelDetections detect(const cv::Mat& gray);
 
  private:
   DetectionOptions options_;
+  RegionCutCorners region_cuts_;
   cv::Ptr<cv::MSER> mser_;
   cv::Mat small_;
   cv::Mat roi_mask_;

@@ -350,9 +350,14 @@ struct Pipeline::Impl {
   Impl(const StereoCalibration& c, const PipelineOptions& o)
       : calib(c),
         options(o),
-        left_detector(o.detection, mser_regions(o.method)),
-        right_detector(o.detection, mser_regions(o.method)) {}
+        left_detector(o.detection, mser_regions(o.method), region_cuts(o.method)),
+        right_detector(o.detection, mser_regions(o.method), region_cuts(o.method)) {}
 
+  // The paper-faithful method has none of the fast method's stereo tests for a cut corner found
+  // inside a region.
+  static RegionCutCorners region_cuts(PipelineMethod m) {
+    return m == PipelineMethod::fast ? RegionCutCorners::mark : RegionCutCorners::drop;
+  }
   static MserRegions mser_regions(PipelineMethod m) {
     return m == PipelineMethod::paper ? MserRegions::both : MserRegions::bright;
   }
