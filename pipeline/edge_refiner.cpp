@@ -21,6 +21,7 @@ Status EdgeRefinerOptions::validate() const {
   if (!(corner_margin_fraction >= 0 && corner_margin_fraction < 0.5))
     return Status::Fail("edge_refiner.corner_margin_fraction must be in [0, 0.5)");
   if (!(outlier_px > 0)) return Status::Fail("edge_refiner.outlier_px must be > 0");
+  if (!(support_px > 0)) return Status::Fail("edge_refiner.support_px must be > 0");
   if (min_points_per_edge < 2) return Status::Fail("edge_refiner.min_points_per_edge must be >= 2");
   if (!(max_corner_shift_px > 0))
     return Status::Fail("edge_refiner.max_corner_shift_px must be > 0");
@@ -34,8 +35,6 @@ constexpr double kProfileStepPx = 0.25;
 constexpr double kWindowPx = 3.0;
 // Half-width of the centroid window (px): about two blur sigmas of a typical edge.
 constexpr double kCentroidPx = 1.25;
-// An edge point this close to its side's fitted line supports the side (px).
-constexpr double kSupportPx = 0.5;
 // An outline peak must reach this fraction of the strongest rising edge in its profile's band.
 constexpr double kOutlinePeakFraction = 0.35;
 // Or this fraction, where ink follows it: a falling edge at least as steep within kInkReachPx
@@ -95,7 +94,7 @@ struct EdgeFit {
   double rms_px = 0;
   int inliers = 0;
   int profiles = 0;
-  int on_line = 0;      // edge points within kSupportPx of the line
+  int on_line = 0;      // edge points within support_px of the line
   int longest_gap = 0;  // most consecutive profiles without an edge point
   double blur_px = 0;   // 0 when it could not be measured
 };
@@ -298,7 +297,7 @@ EdgeFit fit_edge(const cv::Mat& gray, const CameraModel& cam, const cv::Point2d&
     const double r = line.normal.x * pts[i].x + line.normal.y * pts[i].y - line.d;
     // Support: the edge within a fixed distance of the line, independent of how tight the
     // adaptive inlier threshold got on a clean edge.
-    on_line += std::abs(r) <= kSupportPx ? 1 : 0;
+    on_line += std::abs(r) <= opt.support_px ? 1 : 0;
     if (!keep[i]) continue;
     ss += r * r;
     ++n;

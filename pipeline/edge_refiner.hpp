@@ -31,6 +31,9 @@ struct EdgeRefinerOptions {
   int min_points_per_edge = 8;
   /// Refined corners farther than this from the input corners fail the refinement (px).
   double max_corner_shift_px = 8.0;
+  /// An edge point within this distance of its side's fitted line supports the side (px):
+  /// QuadRefinement::edge_support. A faint edge scatters its points more (pipeline.cpp).
+  double support_px = 0.5;
   [[nodiscard]] Status validate() const;
 };
 
@@ -45,7 +48,7 @@ struct QuadRefinement {
   std::array<double, 4> edge_rms_px{};
   /// Inlier edge points over all four sides.
   int edge_points = 0;
-  /// Per side: share of the profiles sampled whose edge lies within 0.5 px of the fitted line
+  /// Per side: share of the profiles sampled whose edge lies within support_px of the fitted line
   /// (1 = the whole side is one straight edge; an occluded or out-of-image stretch lowers it).
   std::array<double, 4> edge_support{};
   /// Per side: the longest run of consecutive profiles in which no edge was found at all, as a

@@ -256,4 +256,8 @@ TEST_CASE("edge refiner options validate names the key") {
   opt.search_px = 0;
   REQUIRE_FALSE(opt.validate().ok());
   CHECK(opt.validate().error().find("search_px") != std::string::npos);
+  opt = labelpose::EdgeRefinerOptions{};
+  opt.support_px = 0;
+  REQUIRE_FALSE(opt.validate().ok());
+  CHECK(opt.validate().error().find("support_px") != std::string::npos);
 }
