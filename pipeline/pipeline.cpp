@@ -90,6 +90,18 @@ constexpr double kTransferredSideSupport = 0.7;
 // 0.28 of the side without any edge; an outline of no label, 0.19); the far side of a steeply
 // tilted label, or print along a side, moves points off the line here and there (0.03 at most).
 constexpr double kMaxEdgeGap = 0.15;
+// A side weak in one image is found again there from the other image's outline (above). Where
+// that outline is not whole at the edge refiner's gradient floor, it is sought a second time with
+// a lower floor and a wider support distance. The paper-cardboard step of a label on a light box
+// under dim light can be 10-20 grey levels (rendered: paper 200-240 on cardboard 110-160, times
+// the light). In a simulation of one profile (noise sigma 2.5, blur 0.8 px as in the right
+// camera, docs/performance.md, stop 29) the gradient noise is 3.1 grey levels a px; a 15-level
+// step peaks at 8 or more (EdgeRefinerOptions::min_gradient) in 54 % of the profiles and at 5 or
+// more in 96 %, and its edge positions scatter by 0.61 px rms: 63 % within 0.5 px of the edge,
+// 80 % within 0.75 px. Inside the 1.5 px band, where the outline is expected, a floor of 5 is
+// 1.6 sigma of that noise.
+constexpr double kFaintEdgeGradient = 5;
+constexpr double kFaintEdgeSupportPx = 0.75;
 
 // How far (px, across the edge) the other image may put an edge at a cut corner found inside a
 // box's region from where the label's plane carries it (pipeline/edge_on_plane.hpp). A box over
@@ -842,13 +854,26 @@ bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const Ref
     if (left_weak || right_weak_any) {
       QuadRefinement q;
       bool on_lines = false;  // not asked here: mend_inconsistent() below mends what is off
+      // The faint pass (kFaintEdgeGradient) starts only from an outline without a cut corner. A
+      // box over a label's corner is taken for a chamfer; carried over, such an outline came out
+      // whole at the lower floor along the box's texture, and the partly hidden label was
+      // reported: 2 on bench seeds 1-9 at the paper geometry, for no label gained.
+      EdgeRefinerOptions faint = narrow;
+      faint.min_gradient = std::min(narrow.min_gradient, kFaintEdgeGradient);
+      faint.support_px = std::max(narrow.support_px, kFaintEdgeSupportPx);
+      auto found_again = [&](bool into_right) {
+        const auto& from_normalised = into_right ? lq.normalised : right_norm;
+        const bool from_cut = into_right ? lq.quad.cut_corner : rq.quad.cut_corner;
+        return refind(into_right, from_normalised, narrow, q, on_lines) ||
+               (!from_cut && refind(into_right, from_normalised, faint, q, on_lines));
+      };
       if (right_weak_any) {
-        if (!refind(true, lq.normalised, narrow, q, on_lines))
+        if (!found_again(true))
           return reject("its right outline, found again from the left, is not whole");
         take_right(q);
       }
       if (left_weak) {
-        if (!refind(false, right_norm, narrow, q, on_lines))
+        if (!found_again(false))
           return reject("its left outline, found again from the right, is not whole");
         take_left(q);
       }

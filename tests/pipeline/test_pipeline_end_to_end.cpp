@@ -366,3 +366,29 @@ TEST_CASE(
   check_bench_label_not_reported(RigGeometry::close(), 4012, 7);
   check_bench_label_not_reported(RigGeometry::paper(), 8012, 13);
 }
+
+// Bench scenes at the paper geometry whose labels are hardly brighter than their boxes, each
+// whole in both images; the right camera's wider blur leaves a side weak there, and the right
+// outline, found again from the left, was not whole at the edge refiner's gradient floor:
+// - scene 10 of seed 1, label 6 (58 x 44 px): its sides came out at 0.44-0.66 of edge support
+//   (0.7 needed) and 0.79-0.93 at the lower floor;
+// - scene 12 of seed 2, label 1 (70 x 47 px): the right detector took a faint corner for a cut
+//   one; the left outline, carried over, has none;
+// - scene 13 of seed 7, label 14 (33 x 40 px): one side at 0.66-0.69 at either floor, its edge
+//   points scattered by the faint step; 0.75 px around the line holds them.
+TEST_CASE("pipeline: a faint side weak in one image only is found again at a lower floor",
+          "[pipeline][end_to_end]") {
+  check_bench_label(1010, 6);
+  check_bench_label(2012, 1);
+  check_bench_label(7013, 14);
+}
+
+// Bench scenes 1 and 16 of seed 7 (paper geometry), labels 14 and 0: a closer box over a corner of
+// each, in both images, taken for a chamfer. Their outlines, carried into the other image, came
+// out whole at the faint pass's lower floor along the box's texture, and each was reported with a
+// cut corner (32 and 7.6 mm off) while that pass also started from outlines with a cut corner.
+TEST_CASE("pipeline: a box over a label's corner is not found again at the faint pass's floor",
+          "[pipeline][end_to_end]") {
+  check_bench_label_not_reported(RigGeometry::paper(), 7001, 14);
+  check_bench_label_not_reported(RigGeometry::paper(), 7016, 0);
+}
