@@ -371,7 +371,7 @@ TEST_CASE(
 // whole in both images; the right camera's wider blur leaves a side weak there, and the right
 // outline, found again from the left, was not whole at the edge refiner's gradient floor:
 // - scene 10 of seed 1, label 6 (58 x 44 px): its sides came out at 0.44-0.66 of edge support
-//   (0.7 needed) and 0.79-0.93 at the lower floor;
+//   (0.7 needed), and 0.79-0.93 at a floor of 6 grey levels a px;
 // - scene 12 of seed 2, label 1 (70 x 47 px): the right detector took a faint corner for a cut
 //   one; the left outline, carried over, has none;
 // - scene 13 of seed 7, label 14 (33 x 40 px): one side at 0.66-0.69 at either floor, its edge

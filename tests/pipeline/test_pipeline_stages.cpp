@@ -327,6 +327,43 @@ TEST_CASE("detector: the bright regions alone give the quads both passes give", 
   }
 }
 
+// Bench scenes 8 of seed 9 and 12 of seed 4 (close geometry): the search inside a region that
+// gives no quad finds a label with a cut corner (label 5, a real chamfer; label 7, a box over its
+// corner). The fast method gets such quads marked, for the pipeline's stereo tests; the
+// paper-faithful method, which has none, gets the quads of the other mode without them (until
+// 5a1d24a it got them too and reported them).
+TEST_CASE("detector: cut corners found inside a region are marked or dropped by mode",
+          "[pipeline]") {
+  for (const std::uint64_t seed : {9008u, 4012u}) {
+    const auto scene =
+        testing::render_scene(testing::RigGeometry::close(), testing::SceneOptions{}, seed);
+    LabelDetector mark(DetectionOptions{}, MserRegions::bright, RegionCutCorners::mark);
+    LabelDetector drop(DetectionOptions{}, MserRegions::bright, RegionCutCorners::drop);
+    int marked = 0;
+    for (const cv::Mat* img : {&scene.left, &scene.right}) {
+      const LabelDetections m = mark.detect(*img);
+      const LabelDetections d = drop.detect(*img);
+      std::vector<const LabelQuad*> kept;
+      for (const auto& q : m.quads) {
+        if (q.cut_unconfirmed) {
+          ++marked;
+          CHECK(q.cut_corner);
+        } else {
+          kept.push_back(&q);
+        }
+      }
+      INFO("scene " << seed);
+      REQUIRE(d.quads.size() == kept.size());
+      for (const auto& q : d.quads) {
+        CHECK_FALSE(q.cut_unconfirmed);
+        CHECK(quad_gap(m, q.corners_px) < 1e-3);
+      }
+    }
+    INFO("scene " << seed);
+    CHECK(marked > 0);
+  }
+}
+
 TEST_CASE("detector drops a label touching the image border", "[pipeline]") {
   const auto label = rotated_rect({40, 240}, 140, 90, 10);  // left part outside the image
   const cv::Mat img = draw_scene(label, nullptr, 2);
