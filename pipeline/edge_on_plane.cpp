@@ -4,7 +4,6 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
-#include <opencv2/calib3d.hpp>
 #include <vector>
 
 #include "pipeline/image_sampling.hpp"
@@ -87,36 +86,11 @@ EdgeOnPlane check_edge_on_plane(const cv::Mat& from_gray, const cv::Mat& to_gray
     for (int k = 0; k < steps; ++k)
       from_px.push_back(a + dir * t + nrm * ((k - half) * kEdgeCheckStepPx));
   }
-  // Each sample carried through the plane into the other camera: its ray from this camera meets
-  // the plane, and that point is projected into the other.
-  std::vector<cv::Point2d> ray;
+  // Each sample carried through the plane into the other camera.
+  std::vector<cv::Point2d> ray, to_px;
   undistort_points_precise(from_px, from_left ? calib.M1 : calib.M2,
                            from_left ? calib.D1 : calib.D2, ray);
-  const cv::Matx33d Rt = calib.R.t();
-  std::vector<cv::Point3d> on_plane;  // in the other camera's frame
-  on_plane.reserve(ray.size());
-  for (const auto& n : ray) {
-    const cv::Vec3d r(n.x, n.y, 1.0);
-    cv::Vec3d X;
-    if (from_left) {
-      const double den = plane.normal.dot(r);
-      const double t = std::abs(den) > 1e-12 ? -plane.offset_mm / den : -1;
-      if (!(t > 0)) return out;
-      X = calib.R * (r * t) + calib.T;
-    } else {
-      // The plane in the right camera frame: n_r . X + offset_r = 0.
-      const cv::Vec3d nr = calib.R * plane.normal;
-      const double offset_r = plane.offset_mm - nr.dot(calib.T);
-      const double den = nr.dot(r);
-      const double t = std::abs(den) > 1e-12 ? -offset_r / den : -1;
-      if (!(t > 0)) return out;
-      X = Rt * (r * t - calib.T);
-    }
-    on_plane.emplace_back(X[0], X[1], X[2]);
-  }
-  std::vector<cv::Point2d> to_px;
-  cv::projectPoints(on_plane, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0),
-                    from_left ? calib.M2 : calib.M1, from_left ? calib.D2 : calib.D1, to_px);
+  if (!transfer_through_plane(calib, plane, ray, from_left, to_px)) return out;
 
   // The mean profile across the edge in each image, over the profiles inside both.
   std::vector<double> mean_from(steps, 0.0), mean_to(steps, 0.0), vf(steps), vt(steps);

@@ -273,32 +273,10 @@ Result<cv::Mat> to_gray(const cv::Mat& img, const char* which) {
 bool transfer_corners(const StereoCalibration& c, const Plane& plane,
                       const std::array<cv::Point2d, 4>& normalised, bool left_to_right,
                       std::array<cv::Point2d, 4>& out_px) {
-  std::vector<cv::Point3d> pts;
-  const cv::Matx33d Rt = c.R.t();
-  for (const auto& n : normalised) {
-    const cv::Vec3d r(n.x, n.y, 1.0);
-    cv::Vec3d X;
-    if (left_to_right) {
-      const double den = plane.normal.dot(r);
-      if (std::abs(den) < 1e-9) return false;
-      const double t = -plane.offset_mm / den;
-      if (!(t > 0)) return false;
-      X = c.R * (r * t) + c.T;  // in the right camera frame
-    } else {
-      const cv::Vec3d nr = Rt.t() * plane.normal;  // the normal in the right frame
-      const double den = nr.dot(r);
-      if (std::abs(den) < 1e-9) return false;
-      // n . R^T (t r - T) + offset = 0
-      const double t = (plane.normal.dot(Rt * c.T) - plane.offset_mm) / den;
-      if (!(t > 0)) return false;
-      X = Rt * (r * t - c.T);  // in the left camera frame
-    }
-    pts.emplace_back(X[0], X[1], X[2]);
-  }
   std::vector<cv::Point2d> px;
-  cv::projectPoints(pts, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), left_to_right ? c.M2 : c.M1,
-                    left_to_right ? c.D2 : c.D1, px);
-  for (int k = 0; k < 4; ++k) out_px[k] = px[k];
+  if (!transfer_through_plane(c, plane, {normalised.begin(), normalised.end()}, left_to_right, px))
+    return false;
+  std::copy(px.begin(), px.end(), out_px.begin());
   return true;
 }
 

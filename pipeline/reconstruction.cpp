@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <opencv2/calib3d.hpp>
 #include <random>
 
 namespace labelpose {
@@ -138,6 +139,33 @@ bool ray_plane(const Plane& plane, const cv::Point2d& n, cv::Vec3d& X) {
   const double t = -plane.offset_mm / den;
   if (t <= 0) return false;
   X = t * d;
+  return true;
+}
+
+bool transfer_through_plane(const StereoCalibration& c, const Plane& plane,
+                            const std::vector<cv::Point2d>& normalised, bool left_to_right,
+                            std::vector<cv::Point2d>& out_px) {
+  const cv::Matx33d Rt = c.R.t();
+  // The plane in the frame of the camera the rays start from: n . X + offset = 0.
+  const cv::Vec3d n = left_to_right ? plane.normal : cv::Vec3d(c.R * plane.normal);
+  const double offset = left_to_right ? plane.offset_mm : plane.offset_mm - n.dot(c.T);
+  std::vector<cv::Point3d> pts;
+  pts.reserve(normalised.size());
+  for (const auto& p : normalised) {
+    const cv::Vec3d r(p.x, p.y, 1.0);
+    const double den = n.dot(r);
+    if (std::abs(den) < 1e-9) return false;
+    const double t = -offset / den;
+    if (!(t > 0)) return false;
+    // Into the other camera's frame: X_right = R X_left + T.
+    const cv::Vec3d X =
+        left_to_right ? cv::Vec3d(c.R * (r * t) + c.T) : cv::Vec3d(Rt * (r * t - c.T));
+    pts.emplace_back(X[0], X[1], X[2]);
+  }
+  out_px.clear();
+  if (pts.empty()) return true;
+  cv::projectPoints(pts, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), left_to_right ? c.M2 : c.M1,
+                    left_to_right ? c.D2 : c.D1, out_px);
   return true;
 }
 

@@ -47,6 +47,14 @@ double depth_sigma_mm(const StereoCalibration& calib, double z_mm, double sigma_
 /// Intersects the left camera ray through normalised coords with the plane.
 bool ray_plane(const Plane& plane, const cv::Point2d& normalised, cv::Vec3d& point_mm);
 
+/// Carries points of one image into the other through the plane: each point's ray (normalised
+/// coords of the left camera when `left_to_right`, else of the right) meets the plane, and that
+/// point is projected into the other camera, its distortion included. `out_px` holds the other
+/// image's raw pixels, in the same order; false when a ray misses the plane in front.
+bool transfer_through_plane(const StereoCalibration& calib, const Plane& plane,
+                            const std::vector<cv::Point2d>& normalised, bool left_to_right,
+                            std::vector<cv::Point2d>& out_px);
+
 /// Stage 4: pose from the plane and the four left corners (normalised). X along the longer pair of
 /// sides, Z = plane normal toward the camera, Y = Z × X; corners reordered so corners_mm[0] is at
 /// (-x,-y), [1] (+x,-y), [2] (+x,+y), [3] (-x,+y) — `order` receives the permutation applied
