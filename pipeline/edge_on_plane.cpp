@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "pipeline/edge_profile.hpp"
 #include "pipeline/image_sampling.hpp"
 #include "pipeline/lens_distortion.hpp"
 
@@ -32,22 +33,10 @@ constexpr double kEdgeCheckCentroidPx = 1.25;
 // by a few tens of percent, not by half.
 constexpr double kEdgeCheckMinStrength = 0.5;
 
-// Centroid (in samples) of the positive part of `d` within kEdgeCheckCentroidPx of `k`, two rounds.
+// The edge's position on a derivative profile (in samples) around its peak `k`.
 double edge_check_centroid(const std::vector<double>& d, int k) {
-  const int w = static_cast<int>(kEdgeCheckCentroidPx / kEdgeCheckStepPx);
-  double centre = k;
-  for (int round = 0; round < 2; ++round) {
-    const int c = static_cast<int>(std::lround(centre));
-    double m0 = 0, m1 = 0;
-    for (int j = std::max(0, c - w); j <= std::min(static_cast<int>(d.size()) - 1, c + w); ++j) {
-      const double g = std::max(0.0, d[j]);
-      m0 += g;
-      m1 += g * j;
-    }
-    if (m0 <= 0) break;
-    centre = m1 / m0;
-  }
-  return centre;
+  return edge_centroid(d.data(), static_cast<int>(d.size()), k,
+                       static_cast<int>(kEdgeCheckCentroidPx / kEdgeCheckStepPx));
 }
 
 // The strongest positive sample of `d` within [lo, hi], or -1.

@@ -9,6 +9,7 @@
 #include <optional>
 #include <vector>
 
+#include "pipeline/edge_profile.hpp"
 #include "pipeline/image_sampling.hpp"
 #include "pipeline/lens_distortion.hpp"
 
@@ -236,23 +237,9 @@ EdgeFit fit_edge(const cv::Mat& gray, const CameraModel& cam, const cv::Point2d&
       }
     }
     if (kbest < 0) continue;
-    // The centroid of the gradient around the peak, not the peak itself: on a bilinearly
-    // interpolated profile the derivative is piecewise constant per pixel, so its peak is biased
-    // toward pixel boundaries, while its integral moments are exact. Two rounds re-centre the
-    // window.
-    const int w = static_cast<int>(kCentroidPx / kProfileStepPx);
-    double centre = kbest;
-    for (int round = 0; round < 2; ++round) {
-      const int c = static_cast<int>(std::lround(centre));
-      double m0 = 0, m1 = 0;
-      for (int k = std::max(0, c - w); k <= std::min(dsteps - 1, c + w); ++k) {
-        const double gk = std::max(0.0, polarity * g[k]);
-        m0 += gk;
-        m1 += gk * k;
-      }
-      if (m0 <= 0) break;
-      centre = m1 / m0;
-    }
+    // The centroid of the gradient around the peak, not the peak itself (edge_profile.hpp).
+    const double centre =
+        edge_centroid(g, dsteps, kbest, static_cast<int>(kCentroidPx / kProfileStepPx), polarity);
     const double offset = (centre + 1 - half_steps) * kProfileStepPx;
     const double t = t0 + (len - 2 * t0) * (p + 0.5) / profiles;
     pts.push_back(a + dir * t + nrm * offset);
