@@ -148,6 +148,50 @@ std::array<std::array<cv::Point2d, 2>, 3> edges_at_cut(const LabelQuad& q) {
 // shortened, so its edge support does not say whether something is over it.
 bool side_at_cut(int k, int cut) { return cut >= 0 && (k == cut || (k + 1) % 4 == cut); }
 
+// A corner the detector took for a cut one is not cut when the outline, fitted to a corner there,
+// has both sides at it at this edge support. A chamfer takes 15-30 % of the short side off both
+// sides (tests/support/scene_renderer.cpp); with the edge refiner's corner margins (6 % of the
+// side at each end) that leaves the short side at 0.90 at most.
+constexpr double kUncutCornerSupport = 0.95;
+
+// The detector's outline with one corner astray: MSER's region of a label runs into a light box or
+// a neighbour's margin where the two are nearly as bright, and the polygon's corner lands there,
+// 10-40 px out (10 of the 15 close-geometry misses "four straight edges in neither image" on bench
+// seeds 1-12, docs/performance.md, stop 30); the edge refiner, started 10 px or more off a side,
+// finds no four sides. The other three corners are the label's. The fourth is put where they make
+// a parallelogram (a label not steeply tilted is nearly one in the image) and the outline fitted
+// from there; it is taken only whole, every side at kMinSideSupport: a corner hidden by an occluder
+// keeps its sides short. A corner taken for a cut one is the only one tried there; the outline
+// found is then not cut. Returns the best fit (by its weakest side), or one with ok false.
+QuadRefinement refit_stray_corner(const cv::Mat& gray, LabelQuad& quad, const cv::Matx33d& M,
+                                  const cv::Mat& D, const EdgeRefinerOptions& options) {
+  const std::array<cv::Point2d, 4>& c = quad.corners_px;
+  QuadRefinement best;
+  double best_support = 0;
+  for (int k = 0; k < 4; ++k) {
+    if (quad.cut_corner && k != quad.cut_index) continue;
+    std::array<cv::Point2d, 4> start = c;
+    start[k] = c[(k + 3) % 4] + c[(k + 1) % 4] - c[(k + 2) % 4];
+    // Within the band, the first fit already started there.
+    if (cv::norm(start[k] - c[k]) < options.search_px) continue;
+    QuadRefinement q = refine_quad_edges(gray, start, M, D, options);
+    if (!q.ok) continue;
+    const double weakest = *std::min_element(q.edge_support.begin(), q.edge_support.end());
+    if (weakest < kMinSideSupport || weakest <= best_support) continue;
+    if (quad.cut_corner &&
+        std::min(q.edge_support[k], q.edge_support[(k + 3) % 4]) < kUncutCornerSupport)
+      continue;
+    best = std::move(q);
+    best_support = weakest;
+  }
+  if (best.ok && quad.cut_corner) {
+    quad.cut_corner = false;
+    quad.cut_index = -1;
+    quad.cut_unconfirmed = false;
+  }
+  return best;
+}
+
 // A label found in one image only: where the other image shows it is searched for along the
 // epipolar line of its centroid by normalised cross-correlation with its own patch, over the depths
 // of the labels already found in the frame (kRecoverDepthMargin either side). The detector misses
@@ -420,10 +464,16 @@ RefinedQuad Pipeline::Impl::refine_one(const cv::Mat& gray, const LabelQuad& qua
   r.quad = quad;
   bool have_normalised = false;
   if (fast && options.refine.edges) {
-    const QuadRefinement q = refine_quad_edges(gray, r.quad.corners_px, M, D, edge_options);
+    QuadRefinement q = refine_quad_edges(gray, r.quad.corners_px, M, D, edge_options);
     int fitted_weak = 0;
     for (int k = 0; k < 4 && q.ok; ++k)
       fitted_weak += !side_at_cut(k, r.quad.cut_index) && q.edge_support[k] < kMinSideSupport;
+    if (!q.ok || fitted_weak > kMaxWeakSidesPerImage) {
+      if (QuadRefinement mended = refit_stray_corner(gray, r.quad, M, D, edge_options); mended.ok) {
+        q = std::move(mended);
+        fitted_weak = 0;
+      }
+    }
     if (q.ok && fitted_weak <= kMaxWeakSidesPerImage) {
       r.quad.corners_px = q.corners_px;
       r.normalised = q.corners_normalised;

@@ -78,8 +78,8 @@ PipelineResult run_bench_scene(const RigGeometry& rig, std::uint64_t scene_seed,
 
 // Bench scene `scene_seed` at `rig` (the paper geometry unless given): the label at index `label`
 // is reported, within the paper geometry's accuracy bars (4 mm, 8 degrees), with its own outline.
-void check_bench_label(std::uint64_t scene_seed, size_t label,
-                       const RigGeometry& rig = RigGeometry::paper()) {
+LabelPose check_bench_label(std::uint64_t scene_seed, size_t label,
+                            const RigGeometry& rig = RigGeometry::paper()) {
   TruthLabel truth;
   const PipelineResult r = run_bench_scene(rig, scene_seed, label, true, truth);
   const LabelPose* found = nullptr;
@@ -91,6 +91,7 @@ void check_bench_label(std::uint64_t scene_seed, size_t label,
   CHECK(angle_deg(found->z_axis, truth.pose.z_axis) < 8.0);
   CHECK(found->long_side_mm == Approx(truth.pose.long_side_mm).margin(5.0));
   CHECK(found->short_side_mm == Approx(truth.pose.short_side_mm).margin(5.0));
+  return *found;
 }
 
 // The truth label's outline in the left image, for cv::pointPolygonTest.
@@ -381,6 +382,20 @@ TEST_CASE("pipeline: a faint side weak in one image only is found again at a low
   check_bench_label(1010, 6);
   check_bench_label(2012, 1);
   check_bench_label(7013, 14);
+}
+
+// Bench scenes at the close geometry whose labels the detector outlined with one corner 10-36 px
+// out, where the label's region ran into its light box, in both images; none has a cut corner:
+// - scene 5 of seed 5, label 2 (97 x 62 px, tilted 17 degrees, on a box nearly as bright);
+// - scene 14 of seed 7, label 5, and scene 2 of seed 6, label 6: the stray corner taken for a cut
+//   one in both images.
+TEST_CASE("pipeline: an outline with one corner astray is fitted from its other three",
+          "[pipeline][end_to_end]") {
+  for (const auto& [scene, label] :
+       {std::pair<std::uint64_t, size_t>{5005, 2}, {7014, 5}, {6002, 6}}) {
+    INFO("bench scene " << scene << ", label " << label);
+    CHECK_FALSE(check_bench_label(scene, label, RigGeometry::close()).cut_corner);
+  }
 }
 
 // Bench scenes 1 and 16 of seed 7 (paper geometry), labels 14 and 0: a closer box over a corner of
