@@ -356,6 +356,156 @@ EdgeFit fit_edge(const cv::Mat& gray, const CameraModel& cam, const cv::Point2d&
   return fit;
 }
 
+// A label stuck close to one edge of its box, the box on a darker floor: across that side the grey
+// rises twice, floor to cardboard at the box's edge and cardboard to paper at the label's, a few
+// pixels further in. Where the start lies at the box's edge (the detector's region took in the
+// cardboard strip), the outermost rising edge is the box's, and the side comes out whole on it:
+// bench seed 1, scene 1, label 5, 14 mm too wide and 4.5 mm off. The mean grey across the side
+// tells the two apart: outside the box's edge lies floor, darker than the cardboard outside the
+// other three sides, and between the two rises lies cardboard at that level, with no fall (print
+// or a frame line inside a label falls first). Sampled on kBoxEdgeProfiles lines across the
+// side, every kBoxEdgeStepPx from kBoxEdgeOuterPx outside to the reach past it, each line bent
+// through the three distorted points as fit_edge does.
+constexpr int kBoxEdgeProfiles = 16;
+constexpr double kBoxEdgeStepPx = 0.5;
+constexpr double kBoxEdgeOuterPx = -3.0;
+// Where the outside level is read (px, outward), and the half-width of a rise (px): the blur of
+// both cameras (0.6-0.8 px) and the pixel spread an edge over about 2 px.
+constexpr double kBoxEdgeOutsidePx = -2.0;
+constexpr double kBoxEdgeRiseHalfPx = 1.5;
+// The label's edge at least this far inside the box's (px): closer, the two rises merge.
+constexpr double kBoxEdgeMinGapPx = 2.5;
+// The second rise: at least this many grey levels and this share of the first. A narrow paper
+// margin before print, blurred, reaches a fraction of the paper's level: 24 against the box's 64
+// grey levels on the scene above.
+constexpr double kBoxEdgeMinRiseGrey = 12;
+constexpr double kBoxEdgeMinRiseShare = 0.3;
+// Between the rises the mean may fall this much at most (grey levels): its noise over 16 lines is
+// about 0.6 (sigma 2.5), a frame line or print falls by tens.
+constexpr double kBoxEdgeMaxFallGrey = 3;
+// Outside the side the floor, at least this much darker than the cardboard outside the other
+// sides (their median); between the rises cardboard, within this much of it (grey levels).
+constexpr double kBoxEdgeFloorDarkerGrey = 15;
+constexpr double kBoxEdgeCardboardGrey = 10;
+
+// The mean grey across side a->b (ideal pixels) along its fitted line, from kBoxEdgeOuterPx
+// outside to far_px inside; empty where the lines leave the image.
+std::vector<double> mean_grey_across(const cv::Mat& gray, const CameraModel& cam, const Line& line,
+                                     const cv::Point2d& a, const cv::Point2d& b,
+                                     const cv::Point2d& inside, double far_px) {
+  const cv::Point2d ab = b - a;
+  const double len = std::hypot(ab.x, ab.y);
+  if (len < 8) return {};
+  const cv::Point2d dir = ab / len;
+  cv::Point2d in = line.normal;
+  if (in.dot(inside - a) < 0) in = -in;
+  const cv::Point2d a_on = a - line.normal * (line.normal.dot(a) - line.d);
+  const int n = static_cast<int>(std::lround((far_px - kBoxEdgeOuterPx) / kBoxEdgeStepPx)) + 1;
+  const double far = kBoxEdgeOuterPx + (n - 1) * kBoxEdgeStepPx;
+  std::vector<cv::Point2d> ideal;
+  ideal.reserve(3 * kBoxEdgeProfiles);
+  for (int i = 0; i < kBoxEdgeProfiles; ++i) {
+    // The middle 0.7 of the side: clear of the corners' rounding and of a cut corner's chamfer.
+    const cv::Point2d base = a_on + dir * (len * (0.15 + 0.7 * (i + 0.5) / kBoxEdgeProfiles));
+    ideal.push_back(base + in * kBoxEdgeOuterPx);
+    ideal.push_back(base + in * (0.5 * (kBoxEdgeOuterPx + far)));
+    ideal.push_back(base + in * far);
+  }
+  std::vector<cv::Point2d> ends;
+  ideal_to_raw(ideal, cam, ends);
+  std::vector<double> mean(n, 0.0);
+  for (int i = 0; i < kBoxEdgeProfiles; ++i) {
+    const cv::Point2d lo = ends[3 * i], mid = ends[3 * i + 1], hi = ends[3 * i + 2];
+    const cv::Point2d d1 = 0.5 * (hi - lo), d2 = 0.5 * (hi + lo) - mid;
+    for (int j = 0; j < n; ++j) {
+      const double u = -1.0 + 2.0 * j / (n - 1);
+      const cv::Point2d q = mid + u * d1 + u * u * d2;
+      double v = 0;
+      if (!sample_bilinear<std::uint8_t>(gray, q.x, q.y, v)) return {};
+      mean[j] += v / kBoxEdgeProfiles;
+    }
+  }
+  return mean;
+}
+
+// Where a mean profile from mean_grey_across() rises a second time, with no fall before it, as at
+// a box's edge just outside a label, at most reach_px in: the offset (px, inward) of that rise,
+// and the grey levels outside the side and between the two rises. Offset 0 when there is none.
+struct SecondRise {
+  double offset_px = 0;
+  double outside = 0;
+  double between = 0;
+};
+SecondRise second_rise(const std::vector<double>& mean, double reach_px) {
+  SecondRise r;
+  if (mean.size() < 2) return r;
+  auto at = [&mean](double o) {
+    const double jf = (o - kBoxEdgeOuterPx) / kBoxEdgeStepPx;
+    const int j0 =
+        std::clamp(static_cast<int>(std::floor(jf)), 0, static_cast<int>(mean.size()) - 2);
+    const double f = std::clamp(jf - j0, 0.0, 1.0);
+    return (1 - f) * mean[j0] + f * mean[j0 + 1];
+  };
+  r.outside = at(kBoxEdgeOutsidePx);
+  const double first = at(kBoxEdgeRiseHalfPx) - at(-kBoxEdgeRiseHalfPx);
+  if (first <= 0) return r;
+  double best = 0, best_slope = 0;
+  for (double o = kBoxEdgeMinGapPx; o <= reach_px + 1e-9; o += kBoxEdgeStepPx) {
+    const double slope = at(o + 0.5 * kBoxEdgeStepPx) - at(o - 0.5 * kBoxEdgeStepPx);
+    if (slope > best_slope) {
+      best_slope = slope;
+      best = o;
+    }
+  }
+  if (best == 0) return r;
+  const double rise = at(best + kBoxEdgeRiseHalfPx) - at(best - kBoxEdgeRiseHalfPx);
+  if (rise < std::max(kBoxEdgeMinRiseGrey, kBoxEdgeMinRiseShare * first)) return r;
+  double highest = at(1.0), sum = 0;
+  int count = 0;
+  for (double o = 1.0; o <= best - 1.0 + 1e-9; o += kBoxEdgeStepPx) {
+    const double v = at(o);
+    highest = std::max(highest, v);
+    if (v < highest - kBoxEdgeMaxFallGrey) return r;
+    if (o >= kBoxEdgeRiseHalfPx && o <= best - kBoxEdgeRiseHalfPx + 1e-9) {
+      sum += v;
+      ++count;
+    }
+  }
+  r.between = count > 0 ? sum / count : at(0.5 * (1.0 + best));
+  r.offset_px = best;
+  return r;
+}
+
+// The sides fitted on a box's edge (second_rise(), outside darker than the other sides' outside
+// by kBoxEdgeFloorDarkerGrey, cardboard between) moved onto the label's edge further in. True
+// when one moved.
+bool move_sides_off_box_edges(const cv::Mat& gray, const CameraModel& cam,
+                              const std::array<cv::Point2d, 4>& corners,
+                              std::array<EdgeFit, 4>& fits, double reach_px) {
+  const cv::Point2d centre = 0.25 * (corners[0] + corners[1] + corners[2] + corners[3]);
+  std::array<SecondRise, 4> rises{};
+  for (int i = 0; i < 4; ++i)
+    rises[i] =
+        second_rise(mean_grey_across(gray, cam, fits[i].line, corners[i], corners[(i + 1) % 4],
+                                     centre, reach_px + 2 * kBoxEdgeRiseHalfPx),
+                    reach_px);
+  bool moved = false;
+  for (int i = 0; i < 4; ++i) {
+    if (rises[i].offset_px <= 0) continue;
+    std::array<double, 3> others{};
+    for (int j = 1; j < 4; ++j) others[j - 1] = rises[(i + j) % 4].outside;
+    std::sort(others.begin(), others.end());
+    const double cardboard = others[1];
+    if (rises[i].outside > cardboard - kBoxEdgeFloorDarkerGrey ||
+        std::abs(rises[i].between - cardboard) > kBoxEdgeCardboardGrey)
+      continue;
+    const double sign = fits[i].line.normal.dot(centre - corners[i]) >= 0 ? 1.0 : -1.0;
+    fits[i].line.d += sign * rises[i].offset_px;
+    moved = true;
+  }
+  return moved;
+}
+
 }  // namespace
 
 QuadRefinement refine_quad_edges(const cv::Mat& gray, const std::array<cv::Point2d, 4>& corners_px,
@@ -390,9 +540,22 @@ QuadRefinement refine_quad_edges(const cv::Mat& gray, const std::array<cv::Point
   const double half_widths[3] = {options.search_px,
                                  std::min(options.search_px, std::max(1.5, options.search_px / 2)),
                                  std::min(options.search_px, 1.5)};
-  for (int pass = 0; pass < 3; ++pass) {
-    const double half = half_widths[pass];
-    const bool last = pass == 2;
+  // The corners where the fitted sides meet; false (and the message) where two are parallel.
+  auto meet = [&fits, &ideal, &out]() {
+    std::array<cv::Point2d, 4> next{};
+    for (int i = 0; i < 4; ++i) {
+      if (!intersect(fits[(i + 3) % 4].line, fits[i].line, next[i])) {
+        out.message =
+            "edge refiner: sides meeting at corner " + std::to_string(i) + " are parallel";
+        return false;
+      }
+    }
+    ideal = next;
+    return true;
+  };
+  // One pass: every side fitted in a band `half` wide about the current outline, then its corners.
+  // `retry`: a side short of kWeakSideSupport is fitted again on each profile's strongest edge.
+  auto fit_sides = [&](double half, bool last, bool retry) {
     const cv::Point2d centre = 0.25 * (ideal[0] + ideal[1] + ideal[2] + ideal[3]);
     for (int i = 0; i < 4; ++i) {
       fits[i] = fit_edge(gray, cam, ideal[i], ideal[(i + 1) % 4], centre, half, options, last);
@@ -400,26 +563,29 @@ QuadRefinement refine_quad_edges(const cv::Mat& gray, const std::array<cv::Point
       // outside the label and weaker, into part of the first band: the outermost edges then mix
       // the two and the side comes out tilted and weak. Each profile's strongest rising edge is
       // the label's there; the fit with more of the side on its line is kept.
-      if (half == half_widths[0] &&
-          (!fits[i].ok || fits[i].on_line < kWeakSideSupport * fits[i].profiles)) {
+      if (retry && (!fits[i].ok || fits[i].on_line < kWeakSideSupport * fits[i].profiles)) {
         const EdgeFit strong =
             fit_edge(gray, cam, ideal[i], ideal[(i + 1) % 4], centre, half, options, last, true);
         if (strong.ok && (!fits[i].ok || strong.on_line > fits[i].on_line)) fits[i] = strong;
       }
       if (!fits[i].ok) {
         out.message = "edge refiner: too few edge points on side " + std::to_string(i);
-        return out;
+        return false;
       }
     }
-    std::array<cv::Point2d, 4> next{};
-    for (int i = 0; i < 4; ++i) {
-      if (!intersect(fits[(i + 3) % 4].line, fits[i].line, next[i])) {
-        out.message =
-            "edge refiner: sides meeting at corner " + std::to_string(i) + " are parallel";
-        return out;
-      }
-    }
-    ideal = next;
+    return meet();
+  };
+  for (int pass = 0; pass < 3; ++pass)
+    if (!fit_sides(half_widths[pass], pass == 2, half_widths[pass] == half_widths[0])) return out;
+  // A side fitted on its box's edge, just outside the label, is moved onto the label's edge and
+  // the outline fitted again from there, twice in the last pass's band, which keeps the box's
+  // edge (kBoxEdgeMinGapPx out at least) outside, and without the retry on the strongest edges
+  // (the box's is as strong as the label's). With the retry, found-again outlines (a 1.5 px band
+  // from the first pass on) gave bench seed 2, scene 6, a label partly hidden, 10.7 mm off.
+  if (move_sides_off_box_edges(gray, cam, ideal, fits, options.max_corner_shift_px)) {
+    if (!meet()) return out;
+    for (int pass = 0; pass < 2; ++pass)
+      if (!fit_sides(half_widths[2], pass == 1, false)) return out;
   }
 
   std::vector<cv::Point2d> ideal_v(ideal.begin(), ideal.end()), raw_out;

@@ -165,6 +165,41 @@ TEST_CASE("edge refiner keeps to the label's edge when its box edge is in the ba
   }
 }
 
+// A label 4 px inside its box's right edge, the box on the darker floor: from a start on the box's
+// edge (where the detector's region, label and cardboard strip together, put that side), the
+// outermost rising edge in the band is the box's. Bench seed 1, scene 1, label 5 came out so,
+// 14 mm too wide. Floor outside, cardboard between two rises: the side is moved onto the label.
+TEST_CASE("edge refiner moves a side off its box's edge just outside the label") {
+  const cv::Mat img = draw_rects({320, 260},
+                                 {{70, 80, 224, 200, 120},    // the box top, 4 px past the label
+                                  {100, 100, 220, 170, 215},  // the label
+                                  {110, 150, 210, 165, 40}},  // a printed bar
+                                 19);
+  for (const double out : {3.0, 4.0, 5.0}) {
+    std::array<cv::Point2d, 4> start = kDrawnLabel;
+    start[1].x += out;
+    start[2].x += out;
+    const auto r = refine_drawn(img, start);
+    INFO("right side started " << out << " px out: " << r.message);
+    check_whole_outline(r, 0.3);
+  }
+}
+
+// The same two rises across every side of a label printed with a light border, 4 px wide, on a
+// box whose cardboard surrounds it: outside each side lies cardboard, as outside the others, so
+// no side is on a box's edge and the outline stays on the label's.
+TEST_CASE("edge refiner keeps a label's light printed border inside its outline") {
+  const cv::Mat img = draw_rects({320, 260},
+                                 {{70, 80, 250, 190, 120},    // the box top
+                                  {100, 100, 220, 170, 165},  // the label's light border
+                                  {104, 104, 216, 166, 215},  // its paper
+                                  {110, 150, 210, 160, 40}},  // a printed bar
+                                 23);
+  const auto r = refine_drawn(img, kDrawnLabel);
+  INFO(r.message);
+  check_whole_outline(r, 0.3);
+}
+
 // Something in front of a label hides a stretch of its outline in one piece: there the profiles
 // find no edge at all, and edge_gap says how long that stretch is. Print next to a side moves
 // single profiles at most.

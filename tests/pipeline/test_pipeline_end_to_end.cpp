@@ -398,6 +398,17 @@ TEST_CASE("pipeline: an outline with one corner astray is fitted from its other 
   }
 }
 
+// Bench scene 1 of seed 1 and scene 6 of seed 10 (paper geometry), labels 5 and 8: each lies a
+// few pixels inside one edge of its box, the box on the bin's darker floor, and one side of each
+// outline came out on the box's edge (14 and 11 mm too wide, 4.5 and 5.3 mm off).
+TEST_CASE("pipeline: a label close to its box's edge keeps its own outline",
+          "[pipeline][end_to_end]") {
+  for (const auto& [scene, label] : {std::pair<std::uint64_t, size_t>{1001, 5}, {10006, 8}}) {
+    INFO("bench scene " << scene << ", label " << label);
+    check_bench_label(scene, label);
+  }
+}
+
 // Bench scenes 1 and 16 of seed 7 (paper geometry), labels 14 and 0: a closer box over a corner of
 // each, in both images, taken for a chamfer. Their outlines, carried into the other image, came
 // out whole at the faint pass's lower floor along the box's texture, and each was reported with a
