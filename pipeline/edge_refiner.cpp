@@ -388,6 +388,37 @@ constexpr double kBoxEdgeMaxFallGrey = 3;
 constexpr double kBoxEdgeFloorDarkerGrey = 15;
 constexpr double kBoxEdgeCardboardGrey = 10;
 
+// The mean grey along side a->b (ideal pixels), kBoxEdgeOutsidePx outside its fitted line, on the
+// kBoxEdgeProfiles lines mean_grey_across() samples (one parabola through three distorted points
+// along the side: the level, not an edge, is read); -1 where it leaves the image.
+double outside_grey(const cv::Mat& gray, const CameraModel& cam, const Line& line,
+                    const cv::Point2d& a, const cv::Point2d& b, const cv::Point2d& inside) {
+  const cv::Point2d ab = b - a;
+  const double len = std::hypot(ab.x, ab.y);
+  if (len < 8) return -1;
+  const cv::Point2d dir = ab / len;
+  cv::Point2d in = line.normal;
+  if (in.dot(inside - a) < 0) in = -in;
+  const cv::Point2d a_out =
+      a - line.normal * (line.normal.dot(a) - line.d) + in * kBoxEdgeOutsidePx;
+  const double t_lo = len * (0.15 + 0.35 / kBoxEdgeProfiles),
+               t_hi = len * (0.85 - 0.35 / kBoxEdgeProfiles);
+  const std::vector<cv::Point2d> ideal = {a_out + dir * t_lo, a_out + dir * (0.5 * (t_lo + t_hi)),
+                                          a_out + dir * t_hi};
+  std::vector<cv::Point2d> ends;
+  ideal_to_raw(ideal, cam, ends);
+  const cv::Point2d d1 = 0.5 * (ends[2] - ends[0]), d2 = 0.5 * (ends[2] + ends[0]) - ends[1];
+  double sum = 0;
+  for (int i = 0; i < kBoxEdgeProfiles; ++i) {
+    const double u = -1.0 + 2.0 * i / (kBoxEdgeProfiles - 1);
+    const cv::Point2d q = ends[1] + u * d1 + u * u * d2;
+    double v = 0;
+    if (!sample_bilinear<std::uint8_t>(gray, q.x, q.y, v)) return -1;
+    sum += v;
+  }
+  return sum / kBoxEdgeProfiles;
+}
+
 // The mean grey across side a->b (ideal pixels) along its fitted line, from kBoxEdgeOuterPx
 // outside to far_px inside; empty where the lines leave the image.
 std::vector<double> mean_grey_across(const cv::Mat& gray, const CameraModel& cam, const Line& line,
@@ -430,10 +461,9 @@ std::vector<double> mean_grey_across(const cv::Mat& gray, const CameraModel& cam
 
 // Where a mean profile from mean_grey_across() rises a second time, with no fall before it, as at
 // a box's edge just outside a label, at most reach_px in: the offset (px, inward) of that rise,
-// and the grey levels outside the side and between the two rises. Offset 0 when there is none.
+// and the grey level between the two rises. Offset 0 when there is none.
 struct SecondRise {
   double offset_px = 0;
-  double outside = 0;
   double between = 0;
 };
 SecondRise second_rise(const std::vector<double>& mean, double reach_px) {
@@ -446,7 +476,6 @@ SecondRise second_rise(const std::vector<double>& mean, double reach_px) {
     const double f = std::clamp(jf - j0, 0.0, 1.0);
     return (1 - f) * mean[j0] + f * mean[j0 + 1];
   };
-  r.outside = at(kBoxEdgeOutsidePx);
   const double first = at(kBoxEdgeRiseHalfPx) - at(-kBoxEdgeRiseHalfPx);
   if (first <= 0) return r;
   double best = 0, best_slope = 0;
@@ -483,24 +512,27 @@ bool move_sides_off_box_edges(const cv::Mat& gray, const CameraModel& cam,
                               const std::array<cv::Point2d, 4>& corners,
                               std::array<EdgeFit, 4>& fits, double reach_px) {
   const cv::Point2d centre = 0.25 * (corners[0] + corners[1] + corners[2] + corners[3]);
-  std::array<SecondRise, 4> rises{};
-  for (int i = 0; i < 4; ++i)
-    rises[i] =
+  // The outside levels first: the profile across a side is read only where floor lies outside
+  // it (the test's cost, a sixth of the edge refiner's when read for every side).
+  std::array<double, 4> outside{};
+  for (int i = 0; i < 4; ++i) {
+    outside[i] = outside_grey(gray, cam, fits[i].line, corners[i], corners[(i + 1) % 4], centre);
+    if (outside[i] < 0) return false;
+  }
+  bool moved = false;
+  for (int i = 0; i < 4; ++i) {
+    std::array<double, 3> others{};
+    for (int j = 1; j < 4; ++j) others[j - 1] = outside[(i + j) % 4];
+    std::sort(others.begin(), others.end());
+    const double cardboard = others[1];
+    if (outside[i] > cardboard - kBoxEdgeFloorDarkerGrey) continue;
+    const SecondRise rise =
         second_rise(mean_grey_across(gray, cam, fits[i].line, corners[i], corners[(i + 1) % 4],
                                      centre, reach_px + 2 * kBoxEdgeRiseHalfPx),
                     reach_px);
-  bool moved = false;
-  for (int i = 0; i < 4; ++i) {
-    if (rises[i].offset_px <= 0) continue;
-    std::array<double, 3> others{};
-    for (int j = 1; j < 4; ++j) others[j - 1] = rises[(i + j) % 4].outside;
-    std::sort(others.begin(), others.end());
-    const double cardboard = others[1];
-    if (rises[i].outside > cardboard - kBoxEdgeFloorDarkerGrey ||
-        std::abs(rises[i].between - cardboard) > kBoxEdgeCardboardGrey)
-      continue;
+    if (rise.offset_px <= 0 || std::abs(rise.between - cardboard) > kBoxEdgeCardboardGrey) continue;
     const double sign = fits[i].line.normal.dot(centre - corners[i]) >= 0 ? 1.0 : -1.0;
-    fits[i].line.d += sign * rises[i].offset_px;
+    fits[i].line.d += sign * rise.offset_px;
     moved = true;
   }
   return moved;
