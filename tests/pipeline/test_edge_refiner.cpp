@@ -186,8 +186,9 @@ TEST_CASE("edge refiner moves a side off its box's edge just outside the label")
 }
 
 // The same two rises across every side of a label printed with a light border, 4 px wide, on a
-// box whose cardboard surrounds it: outside each side lies cardboard, as outside the others, so
-// no side is on a box's edge and the outline stays on the label's.
+// box whose cardboard surrounds it: outside each side lies cardboard, as outside the others, and
+// between the rises the border, not cardboard. Either test keeps every side on the label's edge;
+// without both, the outline moves onto the border's inner edge.
 TEST_CASE("edge refiner keeps a label's light printed border inside its outline") {
   const cv::Mat img = draw_rects({320, 260},
                                  {{70, 80, 250, 190, 120},    // the box top
