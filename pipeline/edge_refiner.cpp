@@ -388,34 +388,58 @@ constexpr double kBoxEdgeMaxFallGrey = 3;
 constexpr double kBoxEdgeFloorDarkerGrey = 15;
 constexpr double kBoxEdgeCardboardGrey = 10;
 
+// A side a->b (ideal pixels) on its fitted line: its length and direction, the normal toward
+// `inside`, and the foot of a on the line. False when too short for the box-edge test.
+struct SideFrame {
+  double len = 0;
+  cv::Point2d dir, in, a_on;
+};
+bool side_frame(const Line& line, const cv::Point2d& a, const cv::Point2d& b,
+                const cv::Point2d& inside, SideFrame& f) {
+  const cv::Point2d ab = b - a;
+  f.len = std::hypot(ab.x, ab.y);
+  if (f.len < 8) return false;
+  f.dir = ab / f.len;
+  f.in = line.normal;
+  if (f.in.dot(inside - a) < 0) f.in = -f.in;
+  f.a_on = a - line.normal * (line.normal.dot(a) - line.d);
+  return true;
+}
+
+// n samples along the parabola through three raw points lo, mid, hi (as fit_edge bends its
+// profiles), each times `weight` added to sums[j]; false where one leaves the image.
+bool add_bent_line(const cv::Mat& gray, const cv::Point2d& lo, const cv::Point2d& mid,
+                   const cv::Point2d& hi, int n, double weight, double* sums) {
+  const cv::Point2d d1 = 0.5 * (hi - lo), d2 = 0.5 * (hi + lo) - mid;
+  for (int j = 0; j < n; ++j) {
+    const double u = -1.0 + 2.0 * j / (n - 1);
+    const cv::Point2d q = mid + u * d1 + u * u * d2;
+    double v = 0;
+    if (!sample_bilinear<std::uint8_t>(gray, q.x, q.y, v)) return false;
+    sums[j] += v * weight;
+  }
+  return true;
+}
+
 // The mean grey along side a->b (ideal pixels), kBoxEdgeOutsidePx outside its fitted line, on the
 // kBoxEdgeProfiles lines mean_grey_across() samples (one parabola through three distorted points
 // along the side: the level, not an edge, is read); -1 where it leaves the image.
 double outside_grey(const cv::Mat& gray, const CameraModel& cam, const Line& line,
                     const cv::Point2d& a, const cv::Point2d& b, const cv::Point2d& inside) {
-  const cv::Point2d ab = b - a;
-  const double len = std::hypot(ab.x, ab.y);
-  if (len < 8) return -1;
-  const cv::Point2d dir = ab / len;
-  cv::Point2d in = line.normal;
-  if (in.dot(inside - a) < 0) in = -in;
-  const cv::Point2d a_out =
-      a - line.normal * (line.normal.dot(a) - line.d) + in * kBoxEdgeOutsidePx;
-  const double t_lo = len * (0.15 + 0.35 / kBoxEdgeProfiles),
-               t_hi = len * (0.85 - 0.35 / kBoxEdgeProfiles);
-  const std::vector<cv::Point2d> ideal = {a_out + dir * t_lo, a_out + dir * (0.5 * (t_lo + t_hi)),
-                                          a_out + dir * t_hi};
+  SideFrame f;
+  if (!side_frame(line, a, b, inside, f)) return -1;
+  const cv::Point2d a_out = f.a_on + f.in * kBoxEdgeOutsidePx;
+  const double t_lo = f.len * (0.15 + 0.35 / kBoxEdgeProfiles),
+               t_hi = f.len * (0.85 - 0.35 / kBoxEdgeProfiles);
+  const std::vector<cv::Point2d> ideal = {
+      a_out + f.dir * t_lo, a_out + f.dir * (0.5 * (t_lo + t_hi)), a_out + f.dir * t_hi};
   std::vector<cv::Point2d> ends;
   ideal_to_raw(ideal, cam, ends);
-  const cv::Point2d d1 = 0.5 * (ends[2] - ends[0]), d2 = 0.5 * (ends[2] + ends[0]) - ends[1];
+  std::array<double, kBoxEdgeProfiles> values{};
+  if (!add_bent_line(gray, ends[0], ends[1], ends[2], kBoxEdgeProfiles, 1.0, values.data()))
+    return -1;
   double sum = 0;
-  for (int i = 0; i < kBoxEdgeProfiles; ++i) {
-    const double u = -1.0 + 2.0 * i / (kBoxEdgeProfiles - 1);
-    const cv::Point2d q = ends[1] + u * d1 + u * u * d2;
-    double v = 0;
-    if (!sample_bilinear<std::uint8_t>(gray, q.x, q.y, v)) return -1;
-    sum += v;
-  }
+  for (const double v : values) sum += v;
   return sum / kBoxEdgeProfiles;
 }
 
@@ -424,38 +448,26 @@ double outside_grey(const cv::Mat& gray, const CameraModel& cam, const Line& lin
 std::vector<double> mean_grey_across(const cv::Mat& gray, const CameraModel& cam, const Line& line,
                                      const cv::Point2d& a, const cv::Point2d& b,
                                      const cv::Point2d& inside, double far_px) {
-  const cv::Point2d ab = b - a;
-  const double len = std::hypot(ab.x, ab.y);
-  if (len < 8) return {};
-  const cv::Point2d dir = ab / len;
-  cv::Point2d in = line.normal;
-  if (in.dot(inside - a) < 0) in = -in;
-  const cv::Point2d a_on = a - line.normal * (line.normal.dot(a) - line.d);
+  SideFrame f;
+  if (!side_frame(line, a, b, inside, f)) return {};
   const int n = static_cast<int>(std::lround((far_px - kBoxEdgeOuterPx) / kBoxEdgeStepPx)) + 1;
   const double far = kBoxEdgeOuterPx + (n - 1) * kBoxEdgeStepPx;
   std::vector<cv::Point2d> ideal;
   ideal.reserve(3 * kBoxEdgeProfiles);
   for (int i = 0; i < kBoxEdgeProfiles; ++i) {
     // The middle 0.7 of the side: clear of the corners' rounding and of a cut corner's chamfer.
-    const cv::Point2d base = a_on + dir * (len * (0.15 + 0.7 * (i + 0.5) / kBoxEdgeProfiles));
-    ideal.push_back(base + in * kBoxEdgeOuterPx);
-    ideal.push_back(base + in * (0.5 * (kBoxEdgeOuterPx + far)));
-    ideal.push_back(base + in * far);
+    const cv::Point2d base = f.a_on + f.dir * (f.len * (0.15 + 0.7 * (i + 0.5) / kBoxEdgeProfiles));
+    ideal.push_back(base + f.in * kBoxEdgeOuterPx);
+    ideal.push_back(base + f.in * (0.5 * (kBoxEdgeOuterPx + far)));
+    ideal.push_back(base + f.in * far);
   }
   std::vector<cv::Point2d> ends;
   ideal_to_raw(ideal, cam, ends);
   std::vector<double> mean(n, 0.0);
-  for (int i = 0; i < kBoxEdgeProfiles; ++i) {
-    const cv::Point2d lo = ends[3 * i], mid = ends[3 * i + 1], hi = ends[3 * i + 2];
-    const cv::Point2d d1 = 0.5 * (hi - lo), d2 = 0.5 * (hi + lo) - mid;
-    for (int j = 0; j < n; ++j) {
-      const double u = -1.0 + 2.0 * j / (n - 1);
-      const cv::Point2d q = mid + u * d1 + u * u * d2;
-      double v = 0;
-      if (!sample_bilinear<std::uint8_t>(gray, q.x, q.y, v)) return {};
-      mean[j] += v / kBoxEdgeProfiles;
-    }
-  }
+  for (int i = 0; i < kBoxEdgeProfiles; ++i)
+    if (!add_bent_line(gray, ends[3 * i], ends[3 * i + 1], ends[3 * i + 2], n,
+                       1.0 / kBoxEdgeProfiles, mean.data()))
+      return {};
   return mean;
 }
 
