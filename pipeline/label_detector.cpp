@@ -423,6 +423,25 @@ bool find_inner_label_at(const cv::Mat& gray, const Host& host, const cv::Mat& m
   return false;
 }
 
+// The most labels looked for in one region whose outline is no quad (see LabelDetector::detect),
+// and how far (px) each corner of a quad found there is moved out from its centre before the
+// quad's pixels are taken out for the next search: past the blur of its outline.
+constexpr int kMaxLabelsPerRegion = 4;
+constexpr double kClearGrowPx = 3.0;
+
+// Takes the quad, its corners moved kClearGrowPx out from its centre, out of the host's pixels.
+void clear_quad(Host& host, const std::array<cv::Point2d, 4>& corners) {
+  cv::Point2d c(0, 0);
+  for (const auto& p : corners) c += 0.25 * p;
+  std::array<cv::Point, 4> pts{};
+  for (int i = 0; i < 4; ++i) {
+    const cv::Point2d d = corners[i] - c;
+    const cv::Point2d p = corners[i] + d * (kClearGrowPx / std::max(1e-9, std::hypot(d.x, d.y)));
+    pts[i] = cv::Point(cvRound(p.x), cvRound(p.y)) - host.box.tl();
+  }
+  cv::fillConvexPoly(host.mask, pts.data(), 4, cv::Scalar(0));
+}
+
 // A box top is seldom evenly lit: light falls off across it, and vignetting darkens one side.
 // Where a dim label sits on a bright box, the threshold between the box's level and the paper's
 // then cuts through the box top on its bright side and through the paper on its dark side, and no
@@ -430,9 +449,10 @@ bool find_inner_label_at(const cv::Mat& gray, const Host& host, const cv::Mat& m
 // So when find_inner_label_at() finds none in a host whose band is clearly darker than its paper
 // (cardboard, not a label's own margin: half the contrast, as the gate at its start), the
 // shading is fitted as a plane to the band's grey levels, taken out of the host's pixels (the
-// band's mean kept), and the search is made once more on that.
+// band's mean kept), and the search is made once more on that, unless `flatten` is false.
 bool find_inner_label(const cv::Mat& gray, const Host& host, const DetectionOptions& o,
-                      int close_px, LabelQuad& inner, double* paper_over_band = nullptr) {
+                      int close_px, LabelQuad& inner, double* paper_over_band = nullptr,
+                      bool flatten = true) {
   if (paper_over_band != nullptr) *paper_over_band = 0;
   const cv::Rect box = host.box;
   if (box.width < 8 || box.height < 8) return false;
@@ -442,7 +462,7 @@ bool find_inner_label(const cv::Mat& gray, const Host& host, const DetectionOpti
   double over_band = 0;
   const bool found = find_inner_label_at(gray, host, mask, core, o, close_px, inner, &over_band);
   if (paper_over_band != nullptr) *paper_over_band = over_band;
-  if (found || over_band < 0.5 * o.min_contrast) return found;
+  if (found || !flatten || over_band < 0.5 * o.min_contrast) return found;
   const cv::Mat roi = gray(box);
   // Least squares for grey = a + b x + c y over the band.
   cv::Matx33d normal = cv::Matx33d::zeros();
@@ -728,38 +748,63 @@ LabelDetections LabelDetector::detect(const cv::Mat& gray) {
   // at detection resolution (its paper in pieces), and no box quad to be found inside: it is looked
   // for inside the region, as inside a box. Largest first; what is found where a quad already is
   // is not new.
+  //
+  // Such a region often holds more than one box, each with its label, and the search finds the
+  // largest paper in it. Until 25 Dec 2026 that was all: at the close geometry, bench scenes 4014,
+  // 4015, 6000 and 8001 each lost a label 84-128 px long, in clear view, to a neighbour on the
+  // same region. So each quad found is taken out of the region (clear_quad) and the
+  // search made again, up to kMaxLabelsPerRegion times. What a later search finds may be a box top
+  // brighter than the rest of the region, its label on it: it is looked inside as any quad the
+  // detector keeps, and a box with cardboard along its outline and no label made out is dropped
+  // (bench scene 7012 at the close geometry: a box with its label found so stood in for the
+  // label, which came next and was inside it). A later search does without the second try on
+  // the region with its shading taken out: on bench seed 1 at the close geometry, the searches
+  // that find nothing more were 0.39 ms each with it and 0.26 ms without, and the quads found were
+  // the same (all twelve seeds: the same labels found).
   std::sort(host_regions.begin(), host_regions.end(),
             [](const HostRegion& x, const HostRegion& y) { return x.area > y.area; });
   for (const auto& region : host_regions) {
-    LabelQuad inner;
-    if (!find_inner_label(gray, region_host(region.outline, s, gray.size()), options_, close_full,
-                          inner))
-      continue;
-    if (!quad_inside(inner.corners_px, gray.size(), options_.border_margin_px)) continue;
-    // A cut corner here is as likely a box over the label's corner, the two boxes' tops one
-    // region (bench seeds 1-4: three such false positives, against three real cut corners).
-    // Until 24 Dec 2026 such a quad was dropped here; the pipeline now reports it only where the
-    // rig can tell a box's edge from a chamfer and the other image shows the edges at its cut
-    // corner on the label's plane.
-    if (inner.cut_corner && region_cuts_ == RegionCutCorners::drop) continue;
-    inner.cut_unconfirmed = inner.cut_corner;
-    // Inside a quad already found: not new. Around smaller ones: they are pieces of its paper
-    // (a densely printed label falls apart at detection resolution), which it replaces.
-    bool known = false;
-    std::vector<size_t> pieces;
-    for (size_t k = 0; k < out.quads.size(); ++k) {
-      const LabelQuad& q = out.quads[k];
-      if (point_in_quad(q.corners_px, inner.centroid_px)) known = true;
-      if (point_in_quad(inner.corners_px, q.centroid_px)) {
-        if (q.area_px > 0.8 * inner.area_px) known = true;
-        pieces.push_back(k);
+    Host host = region_host(region.outline, s, gray.size());
+    for (int n = 0; n < kMaxLabelsPerRegion; ++n) {
+      LabelQuad inner;
+      if (!find_inner_label(gray, host, options_, close_full, inner, nullptr, n == 0)) break;
+      clear_quad(host, inner.corners_px);
+      if (n > 0) {
+        LabelQuad label;
+        double paper_over_band = 0;
+        if (find_inner_label(gray, quad_host(inner.corners_px, inner.area_px, gray.size()),
+                             options_, close_full, label, &paper_over_band)) {
+          inner = label;
+        } else if (paper_over_band >= options_.min_contrast) {
+          continue;
+        }
       }
+      if (!quad_inside(inner.corners_px, gray.size(), options_.border_margin_px)) continue;
+      // A cut corner here is as likely a box over the label's corner, the two boxes' tops one
+      // region (bench seeds 1-4: three such false positives, against three real cut corners).
+      // Until 24 Dec 2026 such a quad was dropped here; the pipeline now reports it only where the
+      // rig can tell a box's edge from a chamfer and the other image shows the edges at its cut
+      // corner on the label's plane.
+      if (inner.cut_corner && region_cuts_ == RegionCutCorners::drop) continue;
+      inner.cut_unconfirmed = inner.cut_corner;
+      // Inside a quad already found: not new. Around smaller ones: they are pieces of its paper
+      // (a densely printed label falls apart at detection resolution), which it replaces.
+      bool known = false;
+      std::vector<size_t> pieces;
+      for (size_t k = 0; k < out.quads.size(); ++k) {
+        const LabelQuad& q = out.quads[k];
+        if (point_in_quad(q.corners_px, inner.centroid_px)) known = true;
+        if (point_in_quad(inner.corners_px, q.centroid_px)) {
+          if (q.area_px > 0.8 * inner.area_px) known = true;
+          pieces.push_back(k);
+        }
+      }
+      if (known) continue;
+      for (auto k = pieces.rbegin(); k != pieces.rend(); ++k)
+        out.quads.erase(out.quads.begin() + static_cast<std::ptrdiff_t>(*k));
+      out.quads.push_back(inner);
+      ++out.found_in_regions;
     }
-    if (known) continue;
-    for (auto k = pieces.rbegin(); k != pieces.rend(); ++k)
-      out.quads.erase(out.quads.begin() + static_cast<std::ptrdiff_t>(*k));
-    out.quads.push_back(inner);
-    ++out.found_in_regions;
   }
   out.time_ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();

@@ -210,6 +210,38 @@ TEST_CASE("detector finds a densely printed label on a box whose region is no qu
   }
 }
 
+// Boxes of one grey merge into one region that is no quad, each box with its label; the search
+// inside the region found the largest paper only (close geometry). Bench scene 4015, label 7
+// (84 x 47 px, a printed frame and a barcode): its box joins another box's top and runs into the
+// image's top edge, and the label found there was another, 140 px away. Bench scene 8001, label
+// 13 (109 x 81 px): in both images the label found in its region was one already known, 260 px
+// away.
+TEST_CASE("detector finds each label on boxes whose tops merge into one region", "[pipeline]") {
+  {
+    const auto [scene, left, right] = detect_bench_scene(testing::RigGeometry::close(), 4015);
+    CHECK(quad_gap(left, visible_label(scene, 7).pose.corners_left_px) < 4.0);
+  }
+  {
+    const auto [scene, left, right] = detect_bench_scene(testing::RigGeometry::close(), 8001);
+    const auto& truth = visible_label(scene, 13);
+    CHECK(quad_gap(left, truth.pose.corners_left_px) < 4.0);
+    CHECK(quad_gap(right, truth.pose.corners_right_px) < 4.0);
+  }
+}
+
+// Scene seed 7012 (close geometry), label 10: 81 x 47 px on a box brighter than the boxes around
+// it, all in one region. Searched again after the largest paper there, the region gave the box
+// (with a cut corner, 56 px off), and the label inside it was then no longer new. The box, looked
+// inside as any quad, gives its label.
+TEST_CASE("detector takes a box found in a region again for the label on it", "[pipeline]") {
+  const auto [scene, left, right] = detect_bench_scene(testing::RigGeometry::close(), 7012);
+  const auto& truth = visible_label(scene, 10);
+  const LabelQuad* found = best_quad(left, truth.pose.corners_left_px);
+  REQUIRE(found != nullptr);
+  CHECK(corner_gap(*found, truth.pose.corners_left_px) < 4.0);
+  CHECK_FALSE(found->cut_corner);
+}
+
 // Scene seed 7002 (close geometry), label 4: 129 x 73 mm with a cut corner, on its box. The paper
 // inside the box comes out as a pentagon whose chamfer is 33 px against 37 px for the rest of the
 // short side it cuts (tilted, that side foreshortens more than the chamfer): over the 0.75 a
