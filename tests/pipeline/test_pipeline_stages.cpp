@@ -213,9 +213,9 @@ TEST_CASE("detector finds a densely printed label on a box whose region is no qu
 // Boxes of one grey merge into one region that is no quad, each box with its label; the search
 // inside the region found the largest paper only (close geometry). Bench scene 4015, label 7
 // (84 x 47 px, a printed frame and a barcode): its box joins another box's top and runs into the
-// image's top edge, and the label found there was another, 140 px away. Bench scene 8001, label
-// 13 (109 x 81 px): in both images the label found in its region was one already known, 260 px
-// away.
+// image's top edge, and the label found there was another, 160 px away. Bench scene 8001, label
+// 13 (109 x 81 px): in the left image the label found in its region was one already known, 260 px
+// away; the right image had no quad of it either.
 TEST_CASE("detector finds each label on boxes whose tops merge into one region", "[pipeline]") {
   {
     const auto [scene, left, right] = detect_bench_scene(testing::RigGeometry::close(), 4015);
