@@ -1213,12 +1213,19 @@ PipelineResult Pipeline::Impl::run(const cv::Mat& left_in, const cv::Mat& right_
       if (!rpaired[j]) jobs.push_back({false, static_cast<int>(j)});
     std::vector<RefinedQuad> found(jobs.size());
     std::vector<char> found_ok(jobs.size(), 0);
+    // A cut corner seen in one image only may as well be a box over the label's corner, which
+    // the second image is needed to tell: such an outline is looked for only where the rig
+    // resolves a box 60 mm closer over the whole depth searched (row 3e), and the pair then
+    // goes on with its chamfer to be checked there. Until 25 Dec 2026 it was never looked for:
+    // at the close geometry, bench scenes 2013 / 7, 3006 / 0 and 6006 / 10 were lost so, each
+    // with its cut corner found in the right image only.
+    const bool cut_resolved = occluder_disparity_px(calib, z_hi) >= kMinOccluderDisparityPx;
     parallel(static_cast<int>(jobs.size()), options.threads, [&](int k) {
       const Job& job = jobs[k];
       const RefinedQuad& q = job.into_right ? lq[job.index] : rq[job.index];
-      // Only a whole, four-cornered outline: a cut corner seen in one image only may as well
-      // be an occluder's, which the second image is needed to tell.
-      if (q.quad.cut_corner || std::count(q.weak_side.begin(), q.weak_side.end(), true) > 0) {
+      // Only an outline without a weak side.
+      if ((q.quad.cut_corner && !cut_resolved) ||
+          std::count(q.weak_side.begin(), q.weak_side.end(), true) > 0) {
         if (job.into_right)
           fate[job.index] = "in the left image only, with a cut corner or a weak side";
         return;
@@ -1242,6 +1249,12 @@ PipelineResult Pipeline::Impl::run(const cv::Mat& left_in, const cv::Mat& right_
       nl.push_back(job.into_right ? lq[job.index] : found[k]);
       nr.push_back(job.into_right ? found[k] : rq[job.index]);
       nl_from.push_back(job.into_right ? job.index : -1);
+      if (nl.back().quad.cut_corner) {
+        // The chamfer is checked from the image it was found in; the outline found from it
+        // carries that image's chamfer ends, not its own.
+        (job.into_right ? nl.back() : nr.back()).quad.cut_unconfirmed = true;
+        (job.into_right ? nr.back() : nl.back()).quad.cut_unconfirmed = false;
+      }
     }
     if (!nl.empty()) {
       std::vector<LabelQuad> nlq, nrq;

@@ -409,6 +409,18 @@ TEST_CASE("pipeline: a label close to its box's edge keeps its own outline",
   }
 }
 
+// Bench scenes 6 of seeds 3 and 6 (close geometry), labels 0 and 10: each with a cut corner that
+// the right image's detector found, and no outline of it in the left image (the first is 156 x 35
+// px there, over the detector's aspect bar of 4; of the second the left detector gave a piece of
+// its print, 81 px off). A cut corner seen in one image only was never looked for in the other.
+TEST_CASE("pipeline: a cut-corner label found in one image only is looked for in the other",
+          "[pipeline][end_to_end]") {
+  for (const auto& [scene, label] : {std::pair<std::uint64_t, size_t>{3006, 0}, {6006, 10}}) {
+    INFO("bench scene " << scene << ", label " << label);
+    CHECK(check_bench_label(scene, label, RigGeometry::close()).cut_corner);
+  }
+}
+
 // Bench scenes 1 and 16 of seed 7 (paper geometry), labels 14 and 0: a closer box over a corner of
 // each, in both images, taken for a chamfer. Their outlines, carried into the other image, came
 // out whole at the faint pass's lower floor along the box's texture, and each was reported with a
