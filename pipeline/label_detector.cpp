@@ -226,6 +226,21 @@ Host region_host(const std::vector<cv::Point>& outline, double s, cv::Size size)
   return h;
 }
 
+// The quad's corners each moved `grow_px` out from its centre, rounded, less `origin`: the pixel
+// polygon of the quad and a margin round it, in a mask whose top left is `origin`.
+std::array<cv::Point, 4> grown_corners(const std::array<cv::Point2d, 4>& corners, double grow_px,
+                                       const cv::Point& origin) {
+  cv::Point2d c(0, 0);
+  for (const auto& p : corners) c += 0.25 * p;
+  std::array<cv::Point, 4> pts{};
+  for (int i = 0; i < 4; ++i) {
+    const cv::Point2d d = corners[i] - c;
+    const cv::Point2d p = corners[i] + d * (grow_px / std::max(1e-9, std::hypot(d.x, d.y)));
+    pts[i] = cv::Point(cvRound(p.x), cvRound(p.y)) - origin;
+  }
+  return pts;
+}
+
 // Grey level below which `q` of the pixels of img(box) set in `mask` but outside `inner` (when
 // given) lie; `inner` is cleared from `mask`. Printing darkens a label's mean but not its paper
 // level, so nesting decisions use this.
@@ -233,15 +248,8 @@ double masked_level(const cv::Mat& img, const cv::Rect& box, cv::Mat& mask,
                     const std::array<cv::Point2d, 4>* inner, double q) {
   if (box.area() <= 0) return 0;
   if (inner != nullptr) {
-    cv::Point2d c(0, 0);
-    for (const auto& p : *inner) c += 0.25 * p;
-    std::array<cv::Point, 4> in{};
-    for (int i = 0; i < 4; ++i) {
-      // Grow the inner quad by 2 px so its anti-aliased outline is not counted as annulus.
-      const cv::Point2d d = (*inner)[i] - c;
-      const cv::Point2d p = (*inner)[i] + d * (2.0 / std::max(1e-9, std::hypot(d.x, d.y)));
-      in[i] = cv::Point(cvRound(p.x), cvRound(p.y)) - box.tl();
-    }
+    // Grow the inner quad by 2 px so its anti-aliased outline is not counted as annulus.
+    const std::array<cv::Point, 4> in = grown_corners(*inner, 2.0, box.tl());
     cv::fillConvexPoly(mask, in.data(), 4, cv::Scalar(0));
   }
   std::array<int, 256> hist{};
@@ -431,14 +439,7 @@ constexpr double kClearGrowPx = 3.0;
 
 // Takes the quad, its corners moved kClearGrowPx out from its centre, out of the host's pixels.
 void clear_quad(Host& host, const std::array<cv::Point2d, 4>& corners) {
-  cv::Point2d c(0, 0);
-  for (const auto& p : corners) c += 0.25 * p;
-  std::array<cv::Point, 4> pts{};
-  for (int i = 0; i < 4; ++i) {
-    const cv::Point2d d = corners[i] - c;
-    const cv::Point2d p = corners[i] + d * (kClearGrowPx / std::max(1e-9, std::hypot(d.x, d.y)));
-    pts[i] = cv::Point(cvRound(p.x), cvRound(p.y)) - host.box.tl();
-  }
+  const std::array<cv::Point, 4> pts = grown_corners(corners, kClearGrowPx, host.box.tl());
   cv::fillConvexPoly(host.mask, pts.data(), 4, cv::Scalar(0));
 }
 
