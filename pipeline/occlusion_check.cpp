@@ -30,6 +30,17 @@ constexpr int kMinSamples = kMinPixels / kPixelsPerSample;
 // Pixels this bright in either image are left out: a specular highlight differs between the
 // cameras without anything in front of the label.
 constexpr float kClippedGrey = 250;
+// The band along the outline that the quarters leave out (inset_px), from this far inside the
+// outline to this far (px), every pixel: where a closer box just clips a corner or a side, all
+// it hides lies there. The outline's own edge, within kBandInsetPx, is left out.
+constexpr double kBandInsetPx = 0.5;
+constexpr double kBandDepthPx = 2.5;
+// A band pixel disagrees beyond this margin over the bar of the quarters (or of the band's own
+// spread); the disagreeing ones are counted per stretch of this many px along the outline. On
+// bench seeds 1-12, both geometries, no label seen whole had a band pixel beyond the quarters'
+// bar itself (docs/performance.md, stop 33).
+constexpr double kBandMargin = 1.25;
+constexpr double kBandStretchPx = 12;
 
 double median_of(std::vector<double>& v) {
   if (v.empty()) return 0;
@@ -64,19 +75,34 @@ OcclusionCheck check_occlusion(const cv::Mat& left_gray, const cv::Mat& right_gr
   const cv::Rect limits(0, 0, left_gray.cols, left_gray.rows);
   const cv::Rect box =
       cv::boundingRect(std::vector<cv::Point2f>(quad.begin(), quad.end())) & limits;
+  // Interior samples first (the quincunx), then the band along the outline (every pixel), each
+  // band pixel with its place along the outline (px from corner 0, around through corners 1-3).
   std::vector<cv::Point> px;
   std::vector<int> quarter;
+  std::vector<cv::Point> band_px;
+  std::vector<double> band_at;
   for (int y = box.y; y < box.br().y; ++y) {
-    for (int x = box.x + ((box.x + y) & 1); x < box.br().x; x += kPixelsPerSample) {
+    for (int x = box.x; x < box.br().x; ++x) {
       const cv::Vec3d h = to_label * cv::Vec3d(x, y, 1.0);
       if (!(std::abs(h[2]) > 1e-12)) continue;
       const double u = h[0] / h[2], v = h[1] / h[2];
-      if (u < eu || u > 1 - eu || v < ev || v > 1 - ev) continue;
+      if (u < 0 || u > 1 || v < 0 || v > 1) continue;
+      const double du = std::min(u, 1 - u) * side_u, dv = std::min(v, 1 - v) * side_v;
+      if (std::min(du, dv) >= kBandInsetPx && std::min(du, dv) < kBandDepthPx) {
+        band_px.emplace_back(x, y);
+        band_at.push_back(
+            dv <= du ? (v < 0.5 ? u * side_u : 2 * side_u + side_v - u * side_u)
+                     : (u > 0.5 ? side_u + v * side_v : 2 * side_u + 2 * side_v - v * side_v));
+      }
+      if (((x + y) & 1) != 0 || u < eu || u > 1 - eu || v < ev || v > 1 - ev) continue;
       px.emplace_back(x, y);
       quarter.push_back(u < 0.5 ? (v < 0.5 ? 0 : 3) : (v < 0.5 ? 1 : 2));
     }
   }
-  if (static_cast<int>(px.size()) < kMinSamples) return out;
+  const int interior = static_cast<int>(px.size());
+  if (interior < kMinSamples) return out;
+  px.insert(px.end(), band_px.begin(), band_px.end());
+  quarter.insert(quarter.end(), band_px.size(), -1);
 
   std::vector<cv::Point2d> norm;
   if (left_rays != nullptr && left_rays->image_size() == left_gray.size()) {
@@ -96,7 +122,8 @@ OcclusionCheck check_occlusion(const cv::Mat& left_gray, const cv::Mat& right_gr
     in_right.emplace_back(X[0], X[1], X[2]);
     kept.push_back(static_cast<int>(i));
   }
-  if (static_cast<int>(in_right.size()) < kMinSamples) return out;
+  if (std::count_if(kept.begin(), kept.end(), [&](int i) { return i < interior; }) < kMinSamples)
+    return out;
   std::vector<cv::Point2d> rpx;
   if (const auto lens = LensDistortion::from(calib.D2, "D2")) {
     rpx.resize(in_right.size());
@@ -129,7 +156,7 @@ OcclusionCheck check_occlusion(const cv::Mat& left_gray, const cv::Mat& right_gr
   const auto [lf, lo] = smoothed(left_gray, box);
   const auto [rf, ro] = smoothed(right_gray, rroi);
   std::vector<double> a, b;
-  std::vector<int> q;
+  std::vector<int> q, from;  // q: quarter, -1 for the band; from: index into px
   a.reserve(rpx.size());
   b.reserve(rpx.size());
   for (size_t i = 0; i < rpx.size(); ++i) {
@@ -142,9 +169,10 @@ OcclusionCheck check_occlusion(const cv::Mat& left_gray, const cv::Mat& right_gr
     a.push_back(lf.at<float>(lp.y - lo.y, lp.x - lo.x));
     b.push_back(rv);
     q.push_back(quarter[kept[i]]);
+    from.push_back(kept[i]);
   }
   const int n = static_cast<int>(a.size());
-  if (n < kMinSamples) return out;
+  if (std::count_if(q.begin(), q.end(), [](int k) { return k >= 0; }) < kMinSamples) return out;
 
   // right = gain * left + offset, fitted on the pixels that agree (an occluded stretch would pull
   // a plain least-squares fit toward it): least squares, then refitted three times on the pixels
@@ -155,7 +183,7 @@ OcclusionCheck check_occlusion(const cv::Mat& left_gray, const cv::Mat& right_gr
     double sw = 0, sa = 0, sb = 0, saa = 0, sab = 0;
     for (int i = 0; i < n; ++i) {
       const double r = b[i] - (gain * a[i] + offset);
-      if (it > 0 && std::abs(r) > 2.5 * sigma) continue;
+      if (q[i] < 0 || (it > 0 && std::abs(r) > 2.5 * sigma)) continue;
       sw += 1;
       sa += a[i];
       sb += b[i];
@@ -171,22 +199,45 @@ OcclusionCheck check_occlusion(const cv::Mat& left_gray, const cv::Mat& right_gr
       gain = 1;
       offset = (sb - sa) / sw;
     }
-    for (int i = 0; i < n; ++i) res[i] = std::abs(b[i] - (gain * a[i] + offset));
-    std::vector<double> tmp = res;
+    std::vector<double> tmp;
+    tmp.reserve(n);
+    for (int i = 0; i < n; ++i) {
+      res[i] = std::abs(b[i] - (gain * a[i] + offset));
+      if (q[i] >= 0) tmp.push_back(res[i]);
+    }
     sigma = std::max(0.5, 1.4826 * median_of(tmp));
   }
   out.noise_grey = sigma;
   const double thr = std::max(threshold_grey, 5.0 * sigma);
   std::array<int, 4> count{}, bad{};
+  std::vector<double> band_res, bad_at;
   for (int i = 0; i < n; ++i) {
+    if (q[i] < 0) {
+      band_res.push_back(res[i]);
+      continue;
+    }
     ++count[q[i]];
     if (res[i] > thr) ++bad[q[i]];
+  }
+  // The band: its own spread as well (the outline's edge is where a blur difference between the
+  // cameras and the corners' sub-pixel error show), and a margin over the interior's bar.
+  const double band_thr = kBandMargin * std::max(thr, 5.0 * 1.4826 * median_of(band_res));
+  for (int i = 0; i < n; ++i)
+    if (q[i] < 0 && res[i] > band_thr) bad_at.push_back(band_at[from[i] - interior]);
+  std::sort(bad_at.begin(), bad_at.end());
+  const double perimeter = 2 * (side_u + side_v);
+  const int nb = static_cast<int>(bad_at.size());
+  for (int i = 0, j = 0; i < nb; ++i) {  // the stretch from bad_at[i] on, around the corner 0
+    j = std::max(j, i);
+    while (j < i + nb && bad_at[j % nb] + (j >= nb ? perimeter : 0) - bad_at[i] < kBandStretchPx)
+      ++j;
+    out.outline_disagreeing = std::max(out.outline_disagreeing, j - i);
   }
   for (int k = 0; k < 4; ++k) {
     out.disagreeing[k] = count[k] > 0 ? static_cast<double>(bad[k]) / count[k] : 0;
     out.worst = std::max(out.worst, out.disagreeing[k]);
   }
-  out.pixels = kPixelsPerSample * n;
+  out.pixels = kPixelsPerSample * (count[0] + count[1] + count[2] + count[3]);
   out.ok = true;
   return out;
 }

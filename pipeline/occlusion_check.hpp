@@ -22,7 +22,12 @@ struct OcclusionCheck {
   /// Per quarter: share of its pixels whose grey levels disagree (right vs gain * left + offset)
   /// by more than the threshold.
   std::array<double, 4> disagreeing{};
-  double worst = 0;       ///< the largest of `disagreeing`
+  double worst = 0;  ///< the largest of `disagreeing`
+  /// Along the outline (the band from 0.5 px inside it to 2.5 px, which the quarters leave out):
+  /// the most band pixels within 12 px of outline length that disagree by more than 1.25 times
+  /// the quarters' bar (or 5 times the band's own robust spread, if more, times 1.25). A box
+  /// that clips a corner or a side hides a sliver there only.
+  int outline_disagreeing = 0;
   double noise_grey = 0;  ///< robust spread of the residual over the whole label
   int pixels = 0;         ///< label pixels compared (those its quincunx samples stand for)
 };

@@ -216,6 +216,12 @@ constexpr double kRecoverSideSupport = 0.6;
 // about 2,300 labels) it refused 13 false positives and no true one (docs/performance.md).
 constexpr double kDisagreeingGrey = 15;
 constexpr double kMaxDisagreeingShare = 0.02;
+// ... and when this many pixels or more of the band along its outline disagree within one
+// stretch of it (OcclusionCheck::outline_disagreeing): a closer box that clips a corner or a side
+// hides a sliver of a few dozen pixels, too few for any quarter's share. On bench seeds 1-12 (both
+// geometries, about 5,600 labels) no label seen whole had one such pixel; it refuses 13 of the
+// 34 false positives (docs/performance.md, stop 33).
+constexpr int kMinOutlineDisagreeing = 3;
 
 // The pixel offset, in the other image, at which the patch of `quad` (image `from`) correlates
 // best with `to` along the epipolar line of its centroid, for depths in [z_lo, z_hi] (mm, in the
@@ -1069,6 +1075,8 @@ bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const Ref
                                               kDisagreeingGrey, 2.0, left_rays.get());
     if (oc.ok && oc.worst > kMaxDisagreeingShare)
       return reject("the two images disagree inside it (occlusion check)");
+    if (oc.ok && oc.outline_disagreeing >= kMinOutlineDisagreeing)
+      return reject("the two images disagree along its outline (occlusion check)");
   }
   std::array<int, 4> order{};
   if (!pose_from_plane(plane, lq.normalised, pose, order)) return reject("no pose from the plane");

@@ -77,3 +77,34 @@ TEST_CASE("occlusion check: too small or degenerate input says nothing", "[pipel
                               scene.labels[0].pose.corners_left_px, behind, 30)
                   .ok);
 }
+
+// Bench scenes 11 of seed 4 and 6 of seed 10 (close geometry), labels 5 and 8: a closer box clips
+// a corner of each, hiding 8 and 31 of its pixels (left and right image) and 82 and 0. So few
+// pixels, all within 2 px of the outline, make no quarter's share; the band along the outline
+// holds them. Every label seen whole in the two scenes agrees there.
+TEST_CASE("occlusion check: a box that just clips a label disagrees along its outline",
+          "[pipeline][occlusion]") {
+  for (const auto& [seed, clipped] : {std::pair<std::uint64_t, size_t>{4011, 5}, {10006, 8}}) {
+    INFO("bench scene " << seed);
+    const Scene scene = render_scene(RigGeometry::close(), SceneOptions{}, seed);
+    REQUIRE(scene.labels.size() > clipped);
+    int whole = 0;
+    for (size_t i = 0; i < scene.labels.size(); ++i) {
+      const TruthLabel& t = scene.labels[i];
+      if (!t.inside_images || (!t.fully_visible && i != clipped)) continue;
+      INFO("label " << i);
+      const OcclusionCheck c = check_occlusion(scene.left, scene.right, scene.calib,
+                                               t.pose.corners_left_px, plane_of(t), 15);
+      REQUIRE(c.ok);
+      if (i == clipped) {
+        REQUIRE_FALSE(t.fully_visible);
+        CHECK(c.worst < 0.02);
+        CHECK(c.outline_disagreeing >= 3);
+      } else {
+        CHECK(c.outline_disagreeing < 3);
+        ++whole;
+      }
+    }
+    CHECK(whole >= 8);
+  }
+}

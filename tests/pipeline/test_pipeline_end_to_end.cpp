@@ -430,3 +430,12 @@ TEST_CASE("pipeline: a box over a label's corner is not found again at the faint
   check_bench_label_not_reported(RigGeometry::paper(), 7001, 14);
   check_bench_label_not_reported(RigGeometry::paper(), 7016, 0);
 }
+
+// Bench scenes 11 of seed 4 and 6 of seed 10 (close geometry), labels 5 and 8: a closer box clips
+// a corner of each (8 and 82 of its pixels hidden in the left image). Each was reported within
+// 0.03 mm, as a label seen whole, which it is not: the box over it is what a gripper meets. The
+// occlusion check's quarters cannot see so small a sliver; the band along the outline does.
+TEST_CASE("pipeline: a label a closer box just clips is not reported", "[pipeline][end_to_end]") {
+  check_bench_label_not_reported(RigGeometry::close(), 4011, 5);
+  check_bench_label_not_reported(RigGeometry::close(), 10006, 8);
+}
