@@ -125,10 +125,11 @@ constexpr const char* kCutCornerUnresolved =
 constexpr const char* kCutCornerOffPlane =
     "its cut corner, found inside a box, has an edge off the label's plane";
 
-// The disparity (px) that a box kMinOccluderLiftMm closer than a label at depth z_mm adds to it.
-double occluder_disparity_px(const StereoCalibration& c, double z_mm) {
+// Whether the rig tells a box over a label's corner at depth z_mm from a chamfer: the disparity
+// (px) that a box kMinOccluderLiftMm closer adds to the label reaches kMinOccluderDisparityPx.
+bool occluder_resolved(const StereoCalibration& c, double z_mm) {
   const double closer = std::max(1.0, z_mm - kMinOccluderLiftMm);
-  return c.M1(0, 0) * c.baseline_mm() * (1.0 / closer - 1.0 / z_mm);
+  return c.M1(0, 0) * c.baseline_mm() * (1.0 / closer - 1.0 / z_mm) >= kMinOccluderDisparityPx;
 }
 
 // The three edges at a cut corner, as the detector found them: the chamfer, and the two sides
@@ -733,7 +734,7 @@ bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const Ref
   // A cut corner found inside a box's region, where the rig cannot tell a box over the label's
   // corner from a chamfer (see below): dropped before the work that follows.
   const bool cut_unconfirmed = lq_in.quad.cut_unconfirmed || rq.quad.cut_unconfirmed;
-  if (fast && cut_unconfirmed && occluder_disparity_px(calib, z_med) < kMinOccluderDisparityPx)
+  if (fast && cut_unconfirmed && !occluder_resolved(calib, z_med))
     return reject(kCutCornerUnresolved);
   const double thr = std::max(
       0.5, o.reconstruction.plane_inlier_sigma * depth_sigma_mm(calib, z_med, kFeatureSigmaPx));
@@ -1227,11 +1228,11 @@ PipelineResult Pipeline::Impl::run(const cv::Mat& left_in, const cv::Mat& right_
     // goes on with its chamfer to be checked there. Until 25 Dec 2026 it was never looked for:
     // at the close geometry, bench scenes 2013 / 7, 3006 / 0 and 6006 / 10 were lost so, each
     // with its cut corner found in the right image only.
-    const bool cut_resolved = occluder_disparity_px(calib, z_hi) >= kMinOccluderDisparityPx;
+    const bool cut_resolved = occluder_resolved(calib, z_hi);
     parallel(static_cast<int>(jobs.size()), options.threads, [&](int k) {
       const Job& job = jobs[k];
       const RefinedQuad& q = job.into_right ? lq[job.index] : rq[job.index];
-      // Only an outline without a weak side.
+      // Only an outline without a weak side, and with a cut corner only where cut_resolved.
       if ((q.quad.cut_corner && !cut_resolved) ||
           std::count(q.weak_side.begin(), q.weak_side.end(), true) > 0) {
         if (job.into_right)
