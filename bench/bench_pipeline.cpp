@@ -36,6 +36,8 @@ struct Args {
   int crb_scenes = 5;
   // Radial distortion of both cameras (RigGeometry::k1, k2); NAN keeps the geometry's own.
   double k1 = NAN, k2 = NAN;
+  // The cameras' optical blur (SceneOptions::blur_sigma_left, _right); NAN keeps the bench's own.
+  double blur_left = NAN, blur_right = NAN;
 };
 
 void usage() {
@@ -44,8 +46,10 @@ void usage() {
       "usage: bench_pipeline [--scenes N] [--seed S] [--geometry paper|close|both]\n"
       "                      [--method fast|paper|both] [--repeatability] [--crb-scenes N]\n"
       "                      [--explain] [--config PIPELINE.yaml] [--k1 K1] [--k2 K2]\n"
+      "                      [--blur-left PX] [--blur-right PX]\n"
       "  --k1, --k2: the rigs' radial distortion (default -0.08, 0.02; a wide lens: -0.28, "
-      "0.11)\n");
+      "0.11)\n"
+      "  --blur-left, --blur-right: each camera's blur, Gaussian sigma in px (default 0.6, 0.8)\n");
 }
 
 bool parse(int argc, char** argv, Args& a) {
@@ -53,7 +57,8 @@ bool parse(int argc, char** argv, Args& a) {
     const std::string k = argv[i];
     auto value = [&]() -> const char* { return i + 1 < argc ? argv[++i] : nullptr; };
     if (k == "--scenes" || k == "--seed" || k == "--geometry" || k == "--method" ||
-        k == "--crb-scenes" || k == "--config" || k == "--k1" || k == "--k2") {
+        k == "--crb-scenes" || k == "--config" || k == "--k1" || k == "--k2" ||
+        k == "--blur-left" || k == "--blur-right") {
       const char* v = value();
       if (!v) return false;
       const std::string s = v;
@@ -65,6 +70,12 @@ bool parse(int argc, char** argv, Args& a) {
         const double d = std::strtod(v, &end);
         if (end == v || *end != '\0' || !std::isfinite(d)) return false;
         (k == "--k1" ? a.k1 : a.k2) = d;
+      }
+      if (k == "--blur-left" || k == "--blur-right") {
+        char* end = nullptr;
+        const double d = std::strtod(v, &end);
+        if (end == v || *end != '\0' || !std::isfinite(d) || d < 0 || d > 5) return false;
+        (k == "--blur-left" ? a.blur_left : a.blur_right) = d;
       }
       if (k == "--seed") a.seed = std::strtoull(v, nullptr, 10);
       if (k == "--geometry") {
@@ -279,8 +290,7 @@ struct Repeat {
 };
 
 // The same close-geometry layout photographed `runs` times with fresh noise, shared by the methods.
-std::vector<Scene> repeat_renders(std::uint64_t seed, int runs) {
-  SceneOptions options;
+std::vector<Scene> repeat_renders(std::uint64_t seed, int runs, SceneOptions options) {
   std::vector<Scene> out;
   for (int r = 0; r < runs; ++r) {
     options.noise_seed = 1000 + static_cast<std::uint64_t>(r);
@@ -428,7 +438,9 @@ int main(int argc, char** argv) {
     usage();
     return 2;
   }
-  const SceneOptions options;
+  SceneOptions options;
+  if (!std::isnan(args.blur_left)) options.blur_sigma_left = args.blur_left;
+  if (!std::isnan(args.blur_right)) options.blur_sigma_right = args.blur_right;
   std::printf("# bench_pipeline: %d scenes per geometry, seed %llu, %d threads\n\n", args.scenes,
               static_cast<unsigned long long>(args.seed), cv::getNumThreads());
   for (const auto& geometry : args.geometries) {
@@ -538,11 +550,12 @@ int main(int argc, char** argv) {
         geometry.c_str(), rig.width, rig.height, rig.focal_px, rig.baseline_mm, rig.distance_min_mm,
         rig.distance_max_mm, rig.k1, rig.k2);
     std::printf(
-        "%d scenes (rendered in %.1f s), mean %.1f labels per scene, noise sigma %.1f; "
-        "CRB from %zu labels of %d scenes, median label area %.0f px\n\n",
+        "%d scenes (rendered in %.1f s), mean %.1f labels per scene, noise sigma %.1f, "
+        "blur %.2f / %.2f px; CRB from %zu labels of %d scenes, median label area %.0f px\n\n",
         args.scenes, render_s,
         mean(stats.empty() ? std::vector<double>{} : stats[0].labels_per_scene),
-        options.noise_sigma, bounds.size(), std::min(args.crb_scenes, args.scenes), median(areas));
+        options.noise_sigma, options.blur_sigma_left, options.blur_sigma_right, bounds.size(),
+        std::min(args.crb_scenes, args.scenes), median(areas));
     std::printf("| metric |");
     for (const auto& m : args.methods) std::printf(" %s |", m.c_str());
     std::printf(" CRB (rms σ) |\n|---|");
@@ -661,7 +674,7 @@ int main(int argc, char** argv) {
     std::printf(
         "| method | labels | centroid std (mm) | normal std (deg) | in-plane std (deg) |\n");
     std::printf("|---|---|---|---|---|\n");
-    const std::vector<Scene> renders = repeat_renders(args.seed * 1000 + 7, 20);
+    const std::vector<Scene> renders = repeat_renders(args.seed * 1000 + 7, 20, options);
     for (const auto& m : args.methods) {
       const Repeat r = repeatability(m, renders);
       std::printf("| %s | %d | %s | %s | %s |\n", m.c_str(), r.labels,
