@@ -60,6 +60,12 @@ struct PipelineResult {
   /// Labels whose outline the detector found in one image only: found in the other along the
   /// epipolar line and reconstructed (included in `labels`).
   int recovered_labels = 0;
+  /// The median edge blur of each image's label outlines (px, Gaussian sigma; 0: none fitted).
+  /// Two cameras focused alike show about the same.
+  double left_blur_px = 0, right_blur_px = 0;
+  /// The two differed enough that the sharper image was smoothed to the other's blur before its
+  /// outlines were refined, and for everything after (the fast method; docs/pipeline.md).
+  bool blur_matched = false;
   /// Left outlines dropped on the way, each with its reason (diagnostics; not in the JSON).
   std::vector<DroppedCandidate> dropped;
 };

@@ -224,6 +224,30 @@ constexpr double kMaxDisagreeingShare = 0.02;
 // 34 false positives (docs/performance.md, stop 33).
 constexpr int kMinOutlineDisagreeing = 3;
 
+// The edge refiner places an outline further out the blurrier its image (print just inside the
+// outline takes gradient from the inner half of the centroid's window): fully visible labels of
+// ten bench scenes, close geometry, corners 0.05 px out at a blur of 0.5 px and 0.46 px out at
+// 1.2 px. Two cameras focused differently see the same label's outline apart by the difference,
+// which the corner-pair and plane tests take for a wrong pair: with blurs 0.5 / 1.2 px, recall at
+// the paper geometry fell from 96 % to 72 % (bench seed 1). Where the outlines' median blur
+// differs by more than this between the images (as the blur the sharper image lacks,
+// sqrt(b^2 - a^2)), the sharper image is smoothed to the other's before its outlines are refined
+// and for every stage after; detection keeps the image as taken. Bench seeds 1-4, blur 0.5 / 1.2
+// px: recall 76.2 -> 85.5 % (paper geometry), 89.2 -> 96.8 % (close). Below this, at 0.6 / 0.8
+// and 0.6 / 0.9 px, smoothing lost as many labels as it won or more (docs/performance.md, stop 34).
+constexpr double kMatchBlurMinPx = 0.7;
+
+// The median edge blur of the outlines the refiner fitted (px), 0 when it fitted none.
+double median_edge_blur(const std::vector<RefinedQuad>& quads) {
+  std::vector<double> b;
+  b.reserve(quads.size());
+  for (const auto& q : quads)
+    if (q.ok && q.edge_blur_px > 0) b.push_back(q.edge_blur_px);
+  if (b.empty()) return 0;
+  std::nth_element(b.begin(), b.begin() + static_cast<std::ptrdiff_t>(b.size() / 2), b.end());
+  return b[b.size() / 2];
+}
+
 // The pixel offset, in the other image, at which the patch of `quad` (image `from`) correlates
 // best with `to` along the epipolar line of its centroid, for depths in [z_lo, z_hi] (mm, in the
 // `from` camera's frame). False when no position reaches kRecoverMinNcc.
@@ -387,6 +411,8 @@ struct Pipeline::Impl {
   PhotometricRefinerOptions photo_options;
   // The left pixels' rays for the photometric refiner, kept across frames of the same size.
   std::unique_ptr<PixelRays> left_rays;
+  cv::Mat blur_matched;     // the sharper image smoothed to the other's blur (kMatchBlurMinPx)
+  cv::Mat left_unsmoothed;  // the left image as taken, when it was the one smoothed; else empty
 
   Impl(const StereoCalibration& c, const PipelineOptions& o)
       : calib(c),
@@ -405,10 +431,10 @@ struct Pipeline::Impl {
 
   PipelineResult run(const cv::Mat& left_in, const cv::Mat& right_in);
   // The outlines of both images refined at full resolution, in one parallel loop: `lq` and `rq`
-  // in the detectors' order.
+  // in the detectors' order. `sides`: 1 the left image's only, 2 the right's only, 3 both.
   void refine(const cv::Mat& lg, const LabelDetections& ld, const cv::Mat& rg,
-              const LabelDetections& rd, std::vector<RefinedQuad>& lq,
-              std::vector<RefinedQuad>& rq) const;
+              const LabelDetections& rd, std::vector<RefinedQuad>& lq, std::vector<RefinedQuad>& rq,
+              int sides = 3) const;
   RefinedQuad refine_one(const cv::Mat& gray, const LabelQuad& quad, bool left) const;
   // The fast method's stage 2: tracking for the outlines of four whole sides, SIFT for the rest.
   StereoMatches match_fast(const cv::Mat& lg, const cv::Mat& rg, const std::vector<RefinedQuad>& lq,
@@ -437,16 +463,21 @@ struct Pipeline::Impl {
 
 void Pipeline::Impl::refine(const cv::Mat& lg, const LabelDetections& ld, const cv::Mat& rg,
                             const LabelDetections& rd, std::vector<RefinedQuad>& lq,
-                            std::vector<RefinedQuad>& rq) const {
-  const int nl = static_cast<int>(ld.quads.size());
-  const int n = nl + static_cast<int>(rd.quads.size());
-  lq.assign(ld.quads.size(), {});
-  rq.assign(rd.quads.size(), {});
+                            std::vector<RefinedQuad>& rq, int sides) const {
+  static const LabelDetections none;
+  const auto& lds = sides & 1 ? ld : none;
+  const auto& rds = sides & 2 ? rd : none;
+  const int nl = static_cast<int>(lds.quads.size());
+  const int n = nl + static_cast<int>(rds.quads.size());
+  if (sides & 1) lq.assign(ld.quads.size(), {});
+  if (sides & 2) rq.assign(rd.quads.size(), {});
   // Both images in one loop, largest outlines first (the edge refiner's work grows with the
   // perimeter): a long outline started last keeps one worker busy while the other waits. Refined
   // one image after the other, the two workers waited 0.59 ms a pair at the end of the two
   // loops, 0.21-0.26 ms in this one (close geometry, seed 8; docs/performance.md, stop 27).
-  auto quad_of = [&](int i) -> const LabelQuad& { return i < nl ? ld.quads[i] : rd.quads[i - nl]; };
+  auto quad_of = [&](int i) -> const LabelQuad& {
+    return i < nl ? lds.quads[i] : rds.quads[i - nl];
+  };
   std::vector<double> perimeter(n, 0.0);
   for (int i = 0; i < n; ++i) {
     const auto& c = quad_of(i).corners_px;
@@ -1080,6 +1111,23 @@ bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const Ref
       return reject("the two images disagree along its outline (occlusion check)");
   }
   std::array<int, 4> order{};
+  // Where the left image was smoothed to the right's blur, the outline that passed the tests is
+  // fitted once more on the image as taken: the blur moves each side out by how much print lies
+  // just inside it, which differs side to side and moved the centroid (bench seeds 1-4, blur 0.5
+  // and 1.2 px: mean centroid error 0.101 mm with the smoothed image's corners, 0.068 mm with
+  // these; close geometry). Kept only where every side comes out whole and near.
+  if (!left_unsmoothed.empty() && lq.edges_fitted) {
+    QuadRefinement q =
+        refine_quad_edges(left_unsmoothed, lq.quad.corners_px, calib.M1, calib.D1, edge_options);
+    bool good = q.ok;
+    for (int k = 0; k < 4 && good; ++k)
+      good = (side_at_cut(k, lq.quad.cut_index) || q.edge_support[k] >= kMinSideSupport) &&
+             cv::norm(q.corners_px[k] - lq.quad.corners_px[k]) < 1.0;
+    if (good) {
+      lq.quad.corners_px = q.corners_px;
+      lq.normalised = q.corners_normalised;
+    }
+  }
   if (!pose_from_plane(plane, lq.normalised, pose, order)) return reject("no pose from the plane");
   for (int k = 0; k < 4; ++k) {
     pose.corners_left_px[k] = lq.quad.corners_px[order[k]];
@@ -1106,8 +1154,9 @@ PipelineResult Pipeline::Impl::run(const cv::Mat& left_in, const cv::Mat& right_
     res.message = rg_r.error();
     return res;
   }
-  const cv::Mat& lg = *lg_r;
-  const cv::Mat& rg = *rg_r;
+  // Headers only: one of the two may become the smoothed image after refinement.
+  cv::Mat lg = *lg_r;
+  cv::Mat rg = *rg_r;
   if (lg.size() != rg.size()) {
     res.message = "left image is " + std::to_string(lg.cols) + "x" + std::to_string(lg.rows) +
                   " but right image is " + std::to_string(rg.cols) + "x" + std::to_string(rg.rows);
@@ -1135,6 +1184,22 @@ PipelineResult Pipeline::Impl::run(const cv::Mat& left_in, const cv::Mat& right_
   t = Clock::now();
   std::vector<RefinedQuad> lq_all, rq_all;
   refine(lg, ld, rg, rd, lq_all, rq_all);
+  left_unsmoothed = cv::Mat();
+  res.left_blur_px = median_edge_blur(lq_all);
+  res.right_blur_px = median_edge_blur(rq_all);
+  if (fast && options.refine.edges && res.left_blur_px > 0 && res.right_blur_px > 0) {
+    const bool left_sharper = res.left_blur_px < res.right_blur_px;
+    const double a = std::min(res.left_blur_px, res.right_blur_px);
+    const double b = std::max(res.left_blur_px, res.right_blur_px);
+    const double lacking = std::sqrt(b * b - a * a);
+    if (lacking > kMatchBlurMinPx) {
+      if (left_sharper) left_unsmoothed = lg;
+      cv::GaussianBlur(left_sharper ? lg : rg, blur_matched, cv::Size(0, 0), lacking);
+      (left_sharper ? lg : rg) = blur_matched;
+      refine(lg, ld, rg, rd, lq_all, rq_all, left_sharper ? 1 : 2);
+      res.blur_matched = true;
+    }
+  }
   std::vector<RefinedQuad> lq, rq;
   for (auto& q : lq_all) {
     if (q.ok) {

@@ -34,19 +34,22 @@ std::string to_json(const PipelineResult& r) {
                       {"cut_corner", l.cut_corner},
                       {"score", l.score}});
   }
-  nlohmann::json j = {{"labels", labels},
-                      {"best", r.best},
-                      {"timing_ms",
-                       {{"detect", r.timing.detect_ms},
-                        {"match", r.timing.match_ms},
-                        {"reconstruct", r.timing.reconstruct_ms},
-                        {"refine", r.timing.refine_ms},
-                        {"total", r.timing.total_ms}}},
-                      {"ok", r.ok},
-                      {"message", r.message},
-                      {"left_candidates", r.left_candidates},
-                      {"right_candidates", r.right_candidates},
-                      {"recovered_labels", r.recovered_labels}};
+  nlohmann::json j = {
+      {"labels", labels},
+      {"best", r.best},
+      {"timing_ms",
+       {{"detect", r.timing.detect_ms},
+        {"match", r.timing.match_ms},
+        {"reconstruct", r.timing.reconstruct_ms},
+        {"refine", r.timing.refine_ms},
+        {"total", r.timing.total_ms}}},
+      {"ok", r.ok},
+      {"message", r.message},
+      {"left_candidates", r.left_candidates},
+      {"right_candidates", r.right_candidates},
+      {"recovered_labels", r.recovered_labels},
+      {"edge_blur_px",
+       {{"left", r.left_blur_px}, {"right", r.right_blur_px}, {"matched", r.blur_matched}}}};
   return j.dump();
 }
 

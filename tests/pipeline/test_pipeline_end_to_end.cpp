@@ -63,9 +63,11 @@ Scene one_tilted_label() {
 
 // Bench scene `scene_seed` (bench_pipeline's seed * 1000 + scene) at `rig`, run through the default
 // pipeline; `label` must exist there and be fully visible or not as `visible` says.
+// `so`: the bench's photometry unless given.
 PipelineResult run_bench_scene(const RigGeometry& rig, std::uint64_t scene_seed, size_t label,
-                               bool visible, TruthLabel& truth) {
-  const Scene scene = render_scene(rig, SceneOptions{}, scene_seed);
+                               bool visible, TruthLabel& truth,
+                               const SceneOptions& so = SceneOptions{}) {
+  const Scene scene = render_scene(rig, so, scene_seed);
   REQUIRE(scene.labels.size() > label);
   truth = scene.labels[label];
   REQUIRE(truth.fully_visible == visible);
@@ -79,9 +81,13 @@ PipelineResult run_bench_scene(const RigGeometry& rig, std::uint64_t scene_seed,
 // Bench scene `scene_seed` at `rig` (the paper geometry unless given): the label at index `label`
 // is reported, within the paper geometry's accuracy bars (4 mm, 8 degrees), with its own outline.
 LabelPose check_bench_label(std::uint64_t scene_seed, size_t label,
-                            const RigGeometry& rig = RigGeometry::paper()) {
+                            const RigGeometry& rig = RigGeometry::paper(),
+                            const SceneOptions& so = SceneOptions{},
+                            PipelineResult* result = nullptr) {
+  INFO("bench scene " << scene_seed << ", label " << label);
   TruthLabel truth;
-  const PipelineResult r = run_bench_scene(rig, scene_seed, label, true, truth);
+  const PipelineResult r = run_bench_scene(rig, scene_seed, label, true, truth, so);
+  if (result != nullptr) *result = r;
   const LabelPose* found = nullptr;
   for (const auto& l : r.labels)
     if (cv::norm(l.centroid_mm - truth.pose.centroid_mm) < 0.3 * truth.pose.short_side_mm)
@@ -438,4 +444,36 @@ TEST_CASE("pipeline: a box over a label's corner is not found again at the faint
 TEST_CASE("pipeline: a label a closer box just clips is not reported", "[pipeline][end_to_end]") {
   check_bench_label_not_reported(RigGeometry::close(), 4011, 5);
   check_bench_label_not_reported(RigGeometry::close(), 10006, 8);
+}
+
+// Bench scenes 4 and 17 of seed 2 (paper geometry) with the right camera far less sharp than the
+// left (blur 0.5 and 1.2 px against the bench's 0.6 and 0.8). The edge refiner places an outline
+// further out the blurrier its image, so the two outlines of each label were apart by up to
+// 0.5 px: these five labels were dropped (corner pairs off their epipolar lines, no plane, no
+// right-angled outline). With the left image smoothed to the right's blur for the outlines and
+// after, each is reported.
+TEST_CASE("pipeline: cameras focused differently have their blur matched",
+          "[pipeline][end_to_end]") {
+  SceneOptions so;
+  so.blur_sigma_left = 0.5;
+  so.blur_sigma_right = 1.2;
+  PipelineResult r;
+  check_bench_label(2004, 16, RigGeometry::paper(), so, &r);
+  // The outlines' blur: about the rendered blur, with the pixel's own area and the sampling.
+  CHECK(r.left_blur_px == Approx(0.5).margin(0.3));
+  CHECK(r.right_blur_px == Approx(1.2).margin(0.3));
+  CHECK(r.blur_matched);
+  for (const size_t label : {2, 15}) check_bench_label(2008, label, RigGeometry::paper(), so);
+  for (const size_t label : {11, 14, 17}) check_bench_label(2017, label, RigGeometry::paper(), so);
+}
+
+// At the bench's blur (0.6 and 0.8 px) the images are taken as they are: the sharper one lacks
+// less blur than smoothing pays for.
+TEST_CASE("pipeline: cameras focused alike are not smoothed", "[pipeline][end_to_end]") {
+  PipelineResult r;
+  check_bench_label(2004, 16, RigGeometry::paper(), SceneOptions{}, &r);
+  CHECK(r.left_blur_px == Approx(0.6).margin(0.3));
+  CHECK(r.right_blur_px == Approx(0.8).margin(0.3));
+  CHECK(r.left_blur_px < r.right_blur_px);
+  CHECK_FALSE(r.blur_matched);
 }

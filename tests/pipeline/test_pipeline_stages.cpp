@@ -680,6 +680,9 @@ TEST_CASE("JSON carries every field of the contract", "[pipeline]") {
   r.best = 0;
   r.timing.total_ms = 12.5;
   r.recovered_labels = 1;
+  r.left_blur_px = 0.75;
+  r.right_blur_px = 1.25;
+  r.blur_matched = true;
   const auto j = nlohmann::json::parse(to_json(r));
   REQUIRE(j["labels"].size() == 1);
   const auto& l = j["labels"][0];
@@ -696,6 +699,9 @@ TEST_CASE("JSON carries every field of the contract", "[pipeline]") {
   CHECK(l["cut_corner"] == true);
   CHECK(j["best"] == 0);
   CHECK(j["recovered_labels"] == 1);  // of the labels, how many were found in one image only
+  CHECK(j["edge_blur_px"]["left"] == 0.75);
+  CHECK(j["edge_blur_px"]["right"] == 1.25);
+  CHECK(j["edge_blur_px"]["matched"] == true);
   for (const char* key : {"detect", "match", "reconstruct", "total"}) {
     CHECK(j["timing_ms"].contains(key));
   }
