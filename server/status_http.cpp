@@ -465,6 +465,9 @@ std::string StatusHttpServer::last_json() const {
                       {"refine", t.refine_ms},
                       {"total", t.total_ms}};
     j["candidates"] = {{"left", r.result.left_candidates}, {"right", r.result.right_candidates}};
+    j["edge_blur_px"] = {{"left", r.result.left_blur_px},
+                         {"right", r.result.right_blur_px},
+                         {"matched", r.result.blur_matched}};
     j["image"] = "/frames/last.jpg?seq=" + std::to_string(last.sequence);
   } else {
     j["timing_ms"] = nullptr;

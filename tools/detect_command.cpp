@@ -43,6 +43,14 @@ void print_summary(const PipelineResult& r) {
       r.labels.size(), r.labels.size() == 1 ? "" : "s", r.left_candidates, r.right_candidates,
       r.timing.total_ms, r.timing.detect_ms, r.timing.match_ms, r.timing.reconstruct_ms,
       r.timing.refine_ms);
+  // The cameras' focus, as the outlines show it: a technician setting up the rig compares these.
+  if (r.left_blur_px > 0 && r.right_blur_px > 0) {
+    std::printf("edge blur: left %.2f px, right %.2f px%s\n", r.left_blur_px, r.right_blur_px,
+                r.blur_matched
+                    ? (r.left_blur_px < r.right_blur_px ? " (left image smoothed to the right's)"
+                                                        : " (right image smoothed to the left's)")
+                    : "");
+  }
   for (size_t i = 0; i < r.labels.size(); ++i) {
     const LabelPose& l = r.labels[i];
     std::printf(

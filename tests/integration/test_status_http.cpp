@@ -203,6 +203,10 @@ TEST_CASE("status page: every endpoint, /api/last equals what the PLC read",
   CHECK(best["size_mm"][0].get<double>() == Approx(v->long_mm).margin(0.01));
   CHECK(last["image"] == "/frames/last.jpg?seq=" + std::to_string(last["sequence"].get<int>()));
   CHECK(last["timing_ms"]["total"].get<double>() > 0);
+  // The cameras' focus as the labels' outlines show it (sample pair: both fitted, alike).
+  CHECK(last["edge_blur_px"]["left"].get<double>() > 0);
+  CHECK(last["edge_blur_px"]["right"].get<double>() > 0);
+  CHECK(last["edge_blur_px"]["matched"] == false);
 
   // SELECT 1 publishes the second label: the page's second row.
   const auto v1 = plc.run(kSelect, 1, 2);

@@ -286,7 +286,8 @@ TEST_CASE("detect on PNG files loads OpenCV's image codecs only to write --annot
   Run r = run(dir, pair, loader_log);
   REQUIRE(r.exit_code == 0);
   CHECK(r.out.find(" labels (left ") != std::string::npos);
-  CHECK(r.err.find("libpng16") != std::string::npos);  // the log is there
+  CHECK(r.out.find("\nedge blur: left ") != std::string::npos);  // the cameras' focus
+  CHECK(r.err.find("libpng16") != std::string::npos);            // the log is there
   CHECK(r.err.find("libopencv_imgcodecs") == std::string::npos);
   CHECK(r.err.find("liblabelpose_opencv_codecs") == std::string::npos);
 
