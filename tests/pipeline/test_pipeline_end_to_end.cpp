@@ -1,9 +1,11 @@
 // SPDX-License-Identifier: Apache-2.0
 // The whole pipeline on rendered scenes with explicit labels: poses against the renderer's truth.
+#include <array>
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <opencv2/imgproc.hpp>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "pipeline/label_detector.hpp"
@@ -61,16 +63,11 @@ Scene one_tilted_label() {
                       7);
 }
 
-// Bench scene `scene_seed` (bench_pipeline's seed * 1000 + scene) at `rig`, run through the default
-// pipeline; `label` must exist there and be fully visible or not as `visible` says.
-// `so`: the bench's photometry unless given.
-PipelineResult run_bench_scene(const RigGeometry& rig, std::uint64_t scene_seed, size_t label,
-                               bool visible, TruthLabel& truth,
-                               const SceneOptions& so = SceneOptions{}) {
-  const Scene scene = render_scene(rig, so, scene_seed);
-  REQUIRE(scene.labels.size() > label);
-  truth = scene.labels[label];
-  REQUIRE(truth.fully_visible == visible);
+// Bench scene `scene_seed` (bench_pipeline's seed * 1000 + scene) at `rig` with photometry `so`,
+// rendered into `scene` and run through the default pipeline.
+PipelineResult run_bench(const RigGeometry& rig, std::uint64_t scene_seed, const SceneOptions& so,
+                         Scene& scene) {
+  scene = render_scene(rig, so, scene_seed);
   auto pipeline = Pipeline::create(scene.calib, PipelineOptions{});
   REQUIRE(pipeline.ok());
   PipelineResult r = pipeline->run(scene.left, scene.right);
@@ -78,16 +75,21 @@ PipelineResult run_bench_scene(const RigGeometry& rig, std::uint64_t scene_seed,
   return r;
 }
 
-// Bench scene `scene_seed` at `rig` (the paper geometry unless given): the label at index `label`
-// is reported, within the paper geometry's accuracy bars (4 mm, 8 degrees), with its own outline.
-LabelPose check_bench_label(std::uint64_t scene_seed, size_t label,
-                            const RigGeometry& rig = RigGeometry::paper(),
-                            const SceneOptions& so = SceneOptions{},
-                            PipelineResult* result = nullptr) {
-  INFO("bench scene " << scene_seed << ", label " << label);
-  TruthLabel truth;
-  const PipelineResult r = run_bench_scene(rig, scene_seed, label, true, truth, so);
-  if (result != nullptr) *result = r;
+// Bench scene `scene_seed` at `rig`, run through the default pipeline; `label` must exist there
+// and be fully visible or not as `visible` says.
+PipelineResult run_bench_scene(const RigGeometry& rig, std::uint64_t scene_seed, size_t label,
+                               bool visible, TruthLabel& truth) {
+  Scene scene;
+  PipelineResult r = run_bench(rig, scene_seed, SceneOptions{}, scene);
+  REQUIRE(scene.labels.size() > label);
+  truth = scene.labels[label];
+  REQUIRE(truth.fully_visible == visible);
+  return r;
+}
+
+// `truth` is among the labels of `r`, within the paper geometry's accuracy bars (4 mm, 8 degrees),
+// with its own outline.
+LabelPose check_reported(const PipelineResult& r, const TruthLabel& truth) {
   const LabelPose* found = nullptr;
   for (const auto& l : r.labels)
     if (cv::norm(l.centroid_mm - truth.pose.centroid_mm) < 0.3 * truth.pose.short_side_mm)
@@ -98,6 +100,62 @@ LabelPose check_bench_label(std::uint64_t scene_seed, size_t label,
   CHECK(found->long_side_mm == Approx(truth.pose.long_side_mm).margin(5.0));
   CHECK(found->short_side_mm == Approx(truth.pose.short_side_mm).margin(5.0));
   return *found;
+}
+
+// Bench scene `scene_seed` at `rig` (the paper geometry unless given): the label at index `label`
+// is reported as check_reported says.
+LabelPose check_bench_label(std::uint64_t scene_seed, size_t label,
+                            const RigGeometry& rig = RigGeometry::paper()) {
+  INFO("bench scene " << scene_seed << ", label " << label);
+  TruthLabel truth;
+  return check_reported(run_bench_scene(rig, scene_seed, label, true, truth), truth);
+}
+
+// Bench scene `scene_seed` at the paper geometry with photometry `so`: every label of `labels` is
+// fully visible and reported as check_reported says. Returns the pipeline's result.
+PipelineResult check_bench_labels(std::uint64_t scene_seed, const std::vector<size_t>& labels,
+                                  const SceneOptions& so, Scene* rendered = nullptr) {
+  Scene local;
+  Scene& scene = rendered != nullptr ? *rendered : local;
+  const PipelineResult r = run_bench(RigGeometry::paper(), scene_seed, so, scene);
+  for (const size_t label : labels) {
+    INFO("bench scene " << scene_seed << ", label " << label);
+    REQUIRE(scene.labels.size() > label);
+    REQUIRE(scene.labels[label].fully_visible);
+    check_reported(r, scene.labels[label]);
+  }
+  return r;
+}
+
+// How far out of the truth's outline the reported left corners lie, in the mean (px), over the
+// labels of `r` found for a fully visible truth label without a cut corner, with every corner
+// within 2 px of the truth's (its own outline); `n` counts corners.
+double mean_outward_left_px(const PipelineResult& r, const Scene& scene, int& n) {
+  double sum = 0;
+  n = 0;
+  for (const auto& truth : scene.labels) {
+    if (!truth.fully_visible || truth.cut_corner_index >= 0) continue;
+    cv::Point2d centre(0, 0);
+    for (const auto& p : truth.pose.corners_left_px) centre += 0.25 * p;
+    for (const auto& l : r.labels) {
+      if (cv::norm(l.centroid_mm - truth.pose.centroid_mm) >= 0.3 * truth.pose.short_side_mm)
+        continue;
+      std::array<double, 4> out{};
+      bool own = true;
+      for (int k = 0; k < 4; ++k) {
+        const cv::Point2d& p = l.corners_left_px[k];
+        cv::Point2d nearest = truth.pose.corners_left_px[0];
+        for (const auto& q : truth.pose.corners_left_px)
+          if (cv::norm(q - p) < cv::norm(nearest - p)) nearest = q;
+        own = own && cv::norm(p - nearest) < 2.0;
+        out[k] = (p - nearest).dot((nearest - centre) / cv::norm(nearest - centre));
+      }
+      if (!own) continue;
+      for (const double o : out) sum += o;
+      n += 4;
+    }
+  }
+  return n > 0 ? sum / n : 0;
 }
 
 // The truth label's outline in the left image, for cv::pointPolygonTest.
@@ -446,32 +504,43 @@ TEST_CASE("pipeline: a label a closer box just clips is not reported", "[pipelin
   check_bench_label_not_reported(RigGeometry::close(), 10006, 8);
 }
 
-// Bench scenes 4 and 17 of seed 2 (paper geometry) with the right camera far less sharp than the
-// left (blur 0.5 and 1.2 px against the bench's 0.6 and 0.8). The edge refiner places an outline
-// further out the blurrier its image, so the two outlines of each label were apart by up to
-// 0.5 px: these five labels were dropped (corner pairs off their epipolar lines, no plane, no
-// right-angled outline). With the left image smoothed to the right's blur for the outlines and
-// after, each is reported.
+// Bench scenes 4, 8 and 17 of seed 2 (paper geometry) with the right camera far less sharp than
+// the left (blur 0.5 and 1.2 px against the bench's 0.6 and 0.8). The edge refiner places an
+// outline further out the blurrier its image, so the two outlines of each label were apart by up
+// to 0.5 px: these six labels were dropped (corner pairs off their epipolar lines, no plane, no
+// right-angled outline, the occlusion check). With the left image smoothed to the right's blur
+// for the outlines and after, each is reported.
 TEST_CASE("pipeline: cameras focused differently have their blur matched",
           "[pipeline][end_to_end]") {
   SceneOptions so;
   so.blur_sigma_left = 0.5;
   so.blur_sigma_right = 1.2;
-  PipelineResult r;
-  check_bench_label(2004, 16, RigGeometry::paper(), so, &r);
-  // The outlines' blur: about the rendered blur, with the pixel's own area and the sampling.
-  CHECK(r.left_blur_px == Approx(0.5).margin(0.3));
-  CHECK(r.right_blur_px == Approx(1.2).margin(0.3));
-  CHECK(r.blur_matched);
-  for (const size_t label : {2, 15}) check_bench_label(2008, label, RigGeometry::paper(), so);
-  for (const size_t label : {11, 14, 17}) check_bench_label(2017, label, RigGeometry::paper(), so);
+  const std::vector<std::pair<std::uint64_t, std::vector<size_t>>> found{
+      {2004, {16}}, {2008, {2, 15}}, {2017, {11, 14, 17}}};
+  double outward = 0;
+  int corners = 0;
+  for (const auto& [scene_seed, labels] : found) {
+    Scene scene;
+    const PipelineResult r = check_bench_labels(scene_seed, labels, so, &scene);
+    // The outlines' blur: about the rendered blur, with the pixel's own area and the sampling.
+    CHECK(r.left_blur_px == Approx(0.5).margin(0.3));
+    CHECK(r.right_blur_px == Approx(1.2).margin(0.3));
+    CHECK(r.blur_matched);
+    int n = 0;
+    outward += mean_outward_left_px(r, scene, n) * n;
+    corners += n;
+  }
+  // The left corners come from the image as taken, not the smoothed one, where the refiner's
+  // outward shift is larger: over these labels' own outlines 0.17 px with the corners fitted again
+  // on the image as taken, 0.32 px with the smoothed image's.
+  REQUIRE(corners >= 60);
+  CHECK(outward / corners < 0.25);
 }
 
 // At the bench's blur (0.6 and 0.8 px) the images are taken as they are: the sharper one lacks
 // less blur than smoothing pays for.
 TEST_CASE("pipeline: cameras focused alike are not smoothed", "[pipeline][end_to_end]") {
-  PipelineResult r;
-  check_bench_label(2004, 16, RigGeometry::paper(), SceneOptions{}, &r);
+  const PipelineResult r = check_bench_labels(2004, {16}, SceneOptions{});
   CHECK(r.left_blur_px == Approx(0.6).margin(0.3));
   CHECK(r.right_blur_px == Approx(0.8).margin(0.3));
   CHECK(r.left_blur_px < r.right_blur_px);
