@@ -21,6 +21,12 @@ double angle_deg(const cv::Vec3d& a, const cv::Vec3d& b) {
   return std::acos(std::clamp(a.dot(b) / (cv::norm(a) * cv::norm(b)), -1.0, 1.0)) * 180 / CV_PI;
 }
 
+// Whether reported label `l` is one for `truth`: its centroid within 0.3 of the truth's short side
+// (the bench scorer's rule, tests/support/scene_score.hpp).
+bool found_for(const LabelPose& l, const TruthLabel& truth) {
+  return cv::norm(l.centroid_mm - truth.pose.centroid_mm) < 0.3 * truth.pose.short_side_mm;
+}
+
 void check_scene(const std::vector<LabelSpec>& specs, std::uint64_t seed) {
   const RigGeometry rig = RigGeometry::close();
   SceneOptions so;
@@ -36,9 +42,7 @@ void check_scene(const std::vector<LabelSpec>& specs, std::uint64_t seed) {
   for (const auto& truth : scene.labels) {
     const LabelPose* found = nullptr;
     for (const auto& l : r.labels) {
-      if (cv::norm(l.centroid_mm - truth.pose.centroid_mm) < 0.3 * truth.pose.short_side_mm) {
-        found = &l;
-      }
+      if (found_for(l, truth)) found = &l;
     }
     INFO("truth label at " << truth.pose.centroid_mm << ", candidates left " << r.left_candidates
                            << " right " << r.right_candidates);
@@ -92,8 +96,7 @@ PipelineResult run_bench_scene(const RigGeometry& rig, std::uint64_t scene_seed,
 LabelPose check_reported(const PipelineResult& r, const TruthLabel& truth) {
   const LabelPose* found = nullptr;
   for (const auto& l : r.labels)
-    if (cv::norm(l.centroid_mm - truth.pose.centroid_mm) < 0.3 * truth.pose.short_side_mm)
-      found = &l;
+    if (found_for(l, truth)) found = &l;
   REQUIRE(found != nullptr);
   CHECK(cv::norm(found->centroid_mm - truth.pose.centroid_mm) < 4.0);
   CHECK(angle_deg(found->z_axis, truth.pose.z_axis) < 8.0);
@@ -127,6 +130,20 @@ PipelineResult check_bench_labels(std::uint64_t scene_seed, const std::vector<si
   return r;
 }
 
+// The truth label's outline in the left image, for cv::pointPolygonTest.
+std::vector<cv::Point2f> left_outline(const TruthLabel& truth) {
+  std::vector<cv::Point2f> outline;
+  for (const auto& p : truth.pose.corners_left_px) outline.emplace_back(p);
+  return outline;
+}
+
+// A reported label's centroid in the left image: the mean of its corners (raw pixels).
+cv::Point2f left_centroid(const LabelPose& reported) {
+  cv::Point2d c(0, 0);
+  for (const auto& p : reported.corners_left_px) c += 0.25 * p;
+  return cv::Point2f(c);
+}
+
 // How far out of the truth's outline the reported left corners lie, in the mean (px), over the
 // labels of `r` found for a fully visible truth label without a cut corner, with every corner
 // within 2 px of the truth's (its own outline); `n` counts corners.
@@ -135,11 +152,9 @@ double mean_outward_left_px(const PipelineResult& r, const Scene& scene, int& n)
   n = 0;
   for (const auto& truth : scene.labels) {
     if (!truth.fully_visible || truth.cut_corner_index >= 0) continue;
-    cv::Point2d centre(0, 0);
-    for (const auto& p : truth.pose.corners_left_px) centre += 0.25 * p;
+    const cv::Point2d centre(left_centroid(truth.pose));
     for (const auto& l : r.labels) {
-      if (cv::norm(l.centroid_mm - truth.pose.centroid_mm) >= 0.3 * truth.pose.short_side_mm)
-        continue;
+      if (!found_for(l, truth)) continue;
       std::array<double, 4> out{};
       bool own = true;
       for (int k = 0; k < 4; ++k) {
@@ -156,20 +171,6 @@ double mean_outward_left_px(const PipelineResult& r, const Scene& scene, int& n)
     }
   }
   return n > 0 ? sum / n : 0;
-}
-
-// The truth label's outline in the left image, for cv::pointPolygonTest.
-std::vector<cv::Point2f> left_outline(const TruthLabel& truth) {
-  std::vector<cv::Point2f> outline;
-  for (const auto& p : truth.pose.corners_left_px) outline.emplace_back(p);
-  return outline;
-}
-
-// A reported label's centroid in the left image: the mean of its corners (raw pixels).
-cv::Point2f left_centroid(const LabelPose& reported) {
-  cv::Point2d c(0, 0);
-  for (const auto& p : reported.corners_left_px) c += 0.25 * p;
-  return cv::Point2f(c);
 }
 
 // A bench label that something hides in part must not be reported, nor any piece of it: no
@@ -399,7 +400,7 @@ TEST_CASE("pipeline: a pair the two images align on no plane is not reported",
   for (const auto& l : r.labels) {
     if (cv::pointPolygonTest(outline, left_centroid(l), false) < 0) continue;
     INFO("reported " << l.long_side_mm << " x " << l.short_side_mm << " mm at " << l.centroid_mm);
-    CHECK(cv::norm(l.centroid_mm - truth.pose.centroid_mm) < 0.3 * truth.pose.short_side_mm);
+    CHECK(found_for(l, truth));
   }
 }
 
