@@ -52,6 +52,13 @@ void usage() {
       "  --blur-left, --blur-right: each camera's blur, Gaussian sigma in px (default 0.6, 0.8)\n");
 }
 
+// `v` as a finite number, the whole of it; false otherwise.
+bool parse_finite(const char* v, double& d) {
+  char* end = nullptr;
+  d = std::strtod(v, &end);
+  return end != v && *end == '\0' && std::isfinite(d);
+}
+
 bool parse(int argc, char** argv, Args& a) {
   for (int i = 1; i < argc; ++i) {
     const std::string k = argv[i];
@@ -65,16 +72,13 @@ bool parse(int argc, char** argv, Args& a) {
       if (k == "--scenes") a.scenes = std::max(1, std::atoi(v));
       if (k == "--crb-scenes") a.crb_scenes = std::max(0, std::atoi(v));
       if (k == "--config") a.config = s;
+      double d = 0;
       if (k == "--k1" || k == "--k2") {
-        char* end = nullptr;
-        const double d = std::strtod(v, &end);
-        if (end == v || *end != '\0' || !std::isfinite(d)) return false;
+        if (!parse_finite(v, d)) return false;
         (k == "--k1" ? a.k1 : a.k2) = d;
       }
       if (k == "--blur-left" || k == "--blur-right") {
-        char* end = nullptr;
-        const double d = std::strtod(v, &end);
-        if (end == v || *end != '\0' || !std::isfinite(d) || d < 0 || d > 5) return false;
+        if (!parse_finite(v, d) || d < 0 || d > 5) return false;
         (k == "--blur-left" ? a.blur_left : a.blur_right) = d;
       }
       if (k == "--seed") a.seed = std::strtoull(v, nullptr, 10);
