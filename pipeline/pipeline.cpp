@@ -149,6 +149,19 @@ std::array<std::array<cv::Point2d, 2>, 3> edges_at_cut(const LabelQuad& q) {
 // shortened, so its edge support does not say whether something is over it.
 bool side_at_cut(int k, int cut) { return cut >= 0 && (k == cut || (k + 1) % 4 == cut); }
 
+// Side k of an outline with a cut corner at `cut` (-1: none) is weak: not at the cut, and with
+// its edge support under `bar`.
+bool side_weak(const std::array<double, 4>& support, int k, int cut, double bar = kMinSideSupport) {
+  return !side_at_cut(k, cut) && support[k] < bar;
+}
+
+// No side of the outline is weak at `bar`.
+bool sides_whole(const std::array<double, 4>& support, int cut, double bar = kMinSideSupport) {
+  for (int k = 0; k < 4; ++k)
+    if (side_weak(support, k, cut, bar)) return false;
+  return true;
+}
+
 // A corner the detector took for a cut one is not cut when the outline, fitted to a corner there,
 // has both sides at it at this edge support. A chamfer takes 15-30 % of the short side off both
 // sides (tests/support/scene_renderer.cpp); with the edge refiner's corner margins (6 % of the
@@ -505,7 +518,7 @@ RefinedQuad Pipeline::Impl::refine_one(const cv::Mat& gray, const LabelQuad& qua
     QuadRefinement q = refine_quad_edges(gray, r.quad.corners_px, M, D, edge_options);
     int fitted_weak = 0;
     for (int k = 0; k < 4 && q.ok; ++k)
-      fitted_weak += !side_at_cut(k, r.quad.cut_index) && q.edge_support[k] < kMinSideSupport;
+      fitted_weak += side_weak(q.edge_support, k, r.quad.cut_index);
     if (!q.ok || fitted_weak > kMaxWeakSidesPerImage) {
       if (QuadRefinement mended = refit_stray_corner(gray, r.quad, M, D, edge_options); mended.ok) {
         q = std::move(mended);
@@ -536,8 +549,7 @@ RefinedQuad Pipeline::Impl::refine_one(const cv::Mat& gray, const LabelQuad& qua
     refine_corners_subpix(gray, r.quad, options.detection.corner_window_px);
   }
   // A cut corner shortens the two sides that meet there (side k runs from corner k to k+1).
-  for (int k = 0; k < 4; ++k)
-    r.weak_side[k] = !side_at_cut(k, r.quad.cut_index) && r.edge_support[k] < kMinSideSupport;
+  for (int k = 0; k < 4; ++k) r.weak_side[k] = side_weak(r.edge_support, k, r.quad.cut_index);
   if (!have_normalised) {
     std::vector<cv::Point2d> raw(r.quad.corners_px.begin(), r.quad.corners_px.end()), und;
     cv::undistortPoints(raw, und, M, D);
@@ -719,8 +731,7 @@ bool Pipeline::Impl::recover(const cv::Mat& from, const cv::Mat& to, const Refin
                                              into_right ? calib.D2 : calib.D1, edge_options);
   if (!r.ok || !quad_inside(r.corners_px, to.size(), options.detection.border_margin_px))
     return false;
-  for (int k = 0; k < 4; ++k)
-    if (!side_at_cut(k, q.quad.cut_index) && r.edge_support[k] < kRecoverSideSupport) return false;
+  if (!sides_whole(r.edge_support, q.quad.cut_index, kRecoverSideSupport)) return false;
   out = RefinedQuad{};
   out.quad = q.quad;
   out.quad.corners_px = r.corners_px;
@@ -1119,10 +1130,9 @@ bool Pipeline::Impl::reconstruct(const cv::Mat& lg, const cv::Mat& rg, const Ref
   if (!left_unsmoothed.empty() && lq.edges_fitted) {
     QuadRefinement q =
         refine_quad_edges(left_unsmoothed, lq.quad.corners_px, calib.M1, calib.D1, edge_options);
-    bool good = q.ok;
+    bool good = q.ok && sides_whole(q.edge_support, lq.quad.cut_index);
     for (int k = 0; k < 4 && good; ++k)
-      good = (side_at_cut(k, lq.quad.cut_index) || q.edge_support[k] >= kMinSideSupport) &&
-             cv::norm(q.corners_px[k] - lq.quad.corners_px[k]) < 1.0;
+      good = cv::norm(q.corners_px[k] - lq.quad.corners_px[k]) < 1.0;
     if (good) {
       lq.quad.corners_px = q.corners_px;
       lq.normalised = q.corners_normalised;
